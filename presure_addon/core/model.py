@@ -1,0 +1,156 @@
+"""The room model every stage builds towards and every exporter reads.
+
+All coordinates are metres in SCAN_A's levelled frame: origin at the scanner's
+optical centre, z up (the floor is horizontal), x forward of the first scan.
+Polygons are (k, 2) float arrays, counter-clockwise, not closed (the last
+vertex is not a copy of the first).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import geometry2d as g2
+
+
+@dataclass
+class Ceiling:
+    """One ceiling level: `height` above the floor over the plan region `polygon`."""
+
+    height: float
+    polygon: np.ndarray
+    point_count: int = 0
+
+
+@dataclass
+class Wall:
+    """Footprint edge from corner `corners[0]` to `corners[1]` (indices into the footprint).
+
+    `observed` is False where the wall was closed along the scan's extent
+    (a partial scan's open side) rather than fitted to points.
+    """
+
+    corners: tuple[int, int]
+    point_count: int = 0
+    observed: bool = True
+    rms: float = 0.0
+
+
+@dataclass
+class Column:
+    polygon: np.ndarray
+    point_count: int = 0
+
+
+@dataclass
+class RoomModel:
+    footprint: np.ndarray
+    floor_z: float
+    ceilings: list[Ceiling]
+    walls: list[Wall] = field(default_factory=list)
+    columns: list[Column] = field(default_factory=list)
+    partial: bool = False
+
+    @property
+    def height(self) -> float:
+        """Highest ceiling above the floor."""
+        return max(c.height for c in self.ceilings)
+
+    @property
+    def corners(self) -> np.ndarray:
+        return self.footprint
+
+    def wall_plane(self, index: int) -> tuple[float, float, float, float]:
+        """Plane (a, b, c, d) of wall `index`, a*x + b*y + c*z + d = 0, normal pointing into the room."""
+        i, j = self.walls[index].corners
+        p, q = self.footprint[i], self.footprint[j]
+        t = (q - p) / np.linalg.norm(q - p)
+        n = np.array([-t[1], t[0]])  # left of a CCW edge is inside
+        return float(n[0]), float(n[1]), 0.0, float(-n @ p)
+
+    def wall_length(self, index: int) -> float:
+        i, j = self.walls[index].corners
+        return float(np.linalg.norm(self.footprint[j] - self.footprint[i]))
+
+    def wall_height(self, index: int) -> float:
+        """Height of the ceiling over the wall's midpoint (walls under a soffit are lower)."""
+        i, j = self.walls[index].corners
+        mid = (self.footprint[i] + self.footprint[j]) / 2
+        inward = np.array(self.wall_plane(index)[:2]) * 1e-3
+        return self.ceiling_height_at(mid + inward)
+
+    def ceiling_height_at(self, xy) -> float:
+        for c in sorted(self.ceilings, key=lambda c: c.height):
+            if g2.point_in_polygon(np.asarray(xy, float)[None], c.polygon)[0]:
+                return c.height
+        return self.height
+
+    @property
+    def length_width(self) -> tuple[float, float]:
+        """Sides of the minimum-area rectangle around the footprint, length >= width."""
+        _, (a, b), _ = g2.min_area_rectangle(self.footprint)
+        return (max(a, b), min(a, b))
+
+    @property
+    def floor_area(self) -> float:
+        """Net floor area: footprint minus column cross-sections."""
+        return g2.polygon_area(self.footprint) - sum(g2.polygon_area(c.polygon) for c in self.columns)
+
+    @property
+    def volume(self) -> float:
+        vol = sum(g2.polygon_area(c.polygon) * c.height for c in self.ceilings)
+        for col in self.columns:
+            centre = col.polygon.mean(axis=0)
+            vol -= g2.polygon_area(col.polygon) * self.ceiling_height_at(centre)
+        return vol
+
+    def to_dict(self) -> dict:
+        length, width = self.length_width
+        return {
+            "footprint": np.round(self.footprint, 4).tolist(),
+            "floor_z": round(float(self.floor_z), 4),
+            "height": round(self.height, 4),
+            "ceilings": [
+                {"height": round(c.height, 4), "polygon": np.round(c.polygon, 4).tolist(), "points": c.point_count}
+                for c in self.ceilings
+            ],
+            "columns": [np.round(c.polygon, 4).tolist() for c in self.columns],
+            "walls": [
+                {
+                    "corners": list(w.corners),
+                    "length": round(self.wall_length(k), 4),
+                    "height": round(self.wall_height(k), 4),
+                    "plane": [round(v, 6) for v in self.wall_plane(k)],
+                    "points": w.point_count,
+                    "observed": w.observed,
+                }
+                for k, w in enumerate(self.walls)
+            ],
+            "length": round(length, 4),
+            "width": round(width, 4),
+            "floor_area": round(self.floor_area, 4),
+            "volume": round(self.volume, 4),
+            "partial": bool(self.partial),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RoomModel":
+        fp = np.asarray(d["footprint"], float)
+        walls = [Wall(tuple(w["corners"]), w.get("points", 0), w.get("observed", True)) for w in d.get("walls", [])]
+        if not walls:
+            n = len(fp)
+            walls = [Wall((k, (k + 1) % n)) for k in range(n)]
+        return cls(
+            footprint=fp,
+            floor_z=float(d["floor_z"]),
+            ceilings=[Ceiling(float(c["height"]), np.asarray(c["polygon"], float), c.get("points", 0)) for c in d["ceilings"]],
+            walls=walls,
+            columns=[Column(np.asarray(c, float)) for c in d.get("columns", [])],
+            partial=bool(d.get("partial", False)),
+        )
+
+
+# Per-point labels written to NAME.labels.txt and used by the simulator's truth.
+NOISE, CLUTTER, FLOOR, CEILING, WALL, COLUMN = range(6)
+LABEL_NAMES = ("noise", "clutter", "floor", "ceiling", "wall", "column")

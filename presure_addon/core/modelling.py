@@ -1,0 +1,78 @@
+"""Reconstruction (thesis 5.4): floor, ceilings, walls, shared corners, columns."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import geometry2d as g2
+from .ceilings import ceiling_regions, detect_levels
+from .columns import detect_columns
+from .errors import PipelineError
+from .model import RoomModel, Wall
+from .walls import angular_coverage, detect_lines, footprint_from_lines, refine_walls
+
+VERTICAL_NZ = 0.3  # |n_z| below this: a vertical surface
+HORIZONTAL_NZ = 0.9
+
+
+@dataclass
+class ModellingResult:
+    model: RoomModel
+    figures: dict = field(default_factory=dict)
+
+
+def model_room(points, normals, floor_z, wall_band=(1.25, 0.10)) -> ModellingResult:
+    """Room model from levelled points (scanner at the origin) and their normals.
+
+    Walls are found in a band from `wall_band[0]` above the floor to
+    `wall_band[1]` below the lowest ceiling, above most furniture.
+    """
+    pts, nrm = np.asarray(points, float), np.asarray(normals, float)
+    xy, z = pts[:, :2], pts[:, 2]
+    nz = np.abs(nrm[:, 2])
+    vertical, horizontal = nz < VERTICAL_NZ, nz > HORIZONTAL_NZ
+    levels = detect_levels(z[horizontal], floor_z)
+    if not levels:
+        raise PipelineError("no ceiling found: too few horizontal points above the scanner")
+    # A first guess of the levels sets the wall band; they are found again inside the footprint.
+    bottom = floor_z + wall_band[0]
+    top = floor_z + min(levels) - wall_band[1]
+    if top - bottom < 0.3:
+        bottom = floor_z + 0.3
+    band = vertical & (z > bottom) & (z < top)
+    n2 = nrm[band, :2] / np.maximum(np.linalg.norm(nrm[band, :2], axis=1), 1e-9)[:, None]
+    lines = detect_lines(xy[band], n2)
+    far = np.linalg.norm(xy, axis=1) > 0.5
+    coverage = angular_coverage(xy[far])
+    corners, edge_lines = footprint_from_lines(lines, xy[band], coverage)
+    if corners is None:
+        raise PipelineError(f"no closed footprint: found {len(lines)} wall lines, too few around the scanner")
+    fit = vertical & (z > floor_z + 0.15) & (z < floor_z + max(levels) - 0.05)
+    corners, lines = refine_walls(corners, edge_lines, lines, xy[fit])
+    horizontal_above = horizontal & (z > floor_z + 1.8) & g2.point_in_polygon(xy, corners)
+    levels = detect_levels(z[horizontal_above], floor_z) or levels
+    ceilings = ceiling_regions(corners, levels, xy[horizontal_above], z[horizontal_above] - floor_z)
+    model = RoomModel(corners, floor_z, ceilings, partial=not coverage.full)
+    plan_normals = nrm[:, :2] / np.maximum(np.linalg.norm(nrm[:, :2], axis=1), 1e-9)[:, None]
+    model.columns = detect_columns(xy, z, vertical, corners, floor_z,
+                                   lambda p: np.array([model.ceiling_height_at(q) for q in p]), plan_normals)
+    model.walls = _walls(corners, edge_lines, xy[fit])
+    figures = {
+        "wall_lines_found": len(lines),
+        "corners": len(corners),
+        "ceiling_levels": [round(h, 4) for h in levels],
+        "columns": len(model.columns),
+        "coverage": "full" if coverage.full else "partial",
+    }
+    return ModellingResult(model, figures)
+
+
+def _walls(corners, edge_lines, xy, tol=0.04) -> list[Wall]:
+    n = len(corners)
+    walls = []
+    for k in range(n):
+        a, b = corners[k], corners[(k + 1) % n]
+        d = g2.distance_to_segment(xy, a, b)
+        walls.append(Wall((k, (k + 1) % n), int(np.count_nonzero(d < tol)), observed=edge_lines[k] >= 0))
+    return walls

@@ -1,0 +1,1 @@
+"""Scan simulator: rooms with ground truth, ray-cast the way the thesis rig sees them."""

@@ -1,0 +1,328 @@
+"""Walls and the footprint (thesis 5.4 with relationship modelling).
+
+Wall candidates are vertical lines in plan found by histograms: of normal
+directions, then of offsets along each direction. The footprint is what the
+station sees as outermost: around the scanner, each bearing takes the
+farthest well-supported line, since clutter stands in front of walls. A line
+broken by a door, a window, a column or furniture is the same line on both
+sides of the break, so such breaks are closed; neighbouring walls are then
+intersected, so every corner is shared by two walls (relationship modelling),
+also where clutter hid the corner itself.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import geometry2d as g2
+from .histogram import peaks
+
+
+@dataclass
+class Line:
+    normal: np.ndarray  # (2,) unit, pointing away from the scanner
+    offset: float  # normal . p for points p on the line (> 0: the scanner is inside)
+    inliers: np.ndarray  # indices into the plan points it was fitted to
+    inliers_xy: np.ndarray  # those points
+    rms: float = 0.0
+
+    @property
+    def direction(self) -> np.ndarray:
+        return np.array([-self.normal[1], self.normal[0]])
+
+    @property
+    def anchor(self) -> np.ndarray:
+        return self.normal * self.offset
+
+    def distance(self, xy) -> np.ndarray:
+        return np.asarray(xy) @ self.normal - self.offset
+
+
+def fit_line(xy, weights=None) -> tuple[np.ndarray, float, float]:
+    """Total least squares: (normal, offset, rms) with the normal pointing away from the origin."""
+    w = np.ones(len(xy)) if weights is None else weights
+    centre = (w[:, None] * xy).sum(axis=0) / w.sum()
+    d = xy - centre
+    cov = (w[:, None, None] * d[:, :, None] * d[:, None, :]).sum(axis=0)
+    normal = np.linalg.eigh(cov)[1][:, 0]
+    offset = float(normal @ centre)
+    if offset < 0:
+        normal, offset = -normal, -offset
+    rms = float(np.sqrt((w * (xy @ normal - offset) ** 2).sum() / w.sum()))
+    return normal, offset, rms
+
+
+def inlier_tolerance(xy, base=0.03, per_metre=0.006) -> np.ndarray:
+    """How far from a wall a point may lie: range noise grows with range."""
+    return base + per_metre * np.linalg.norm(xy, axis=1)
+
+
+def detect_lines(xy, normals2d, min_points=12, min_extent=0.3) -> list[Line]:
+    """Vertical surfaces in plan: histogram of normal directions, then of offsets."""
+    tol = inlier_tolerance(xy)
+    if len(xy) < min_points:
+        return []
+    angle = np.mod(np.degrees(np.arctan2(normals2d[:, 1], normals2d[:, 0])), 180.0)
+    # Wrap the angle histogram so walls near 0/180 degrees form one peak.
+    wrapped = np.concatenate([angle - 180, angle, angle + 180])
+    dirs = [d for d in peaks(wrapped, bin_width=0.5, smooth=2.0, min_share=0.01) if 0 <= d < 180]
+    lines = []
+    for d in dirs:
+        diff = np.abs((angle - d + 90) % 180 - 90)
+        members = np.flatnonzero(diff < 8.0)
+        n = np.array([np.cos(np.radians(d)), np.sin(np.radians(d))])
+        offsets = xy[members] @ n
+        for peak in peaks(offsets, bin_width=0.01, smooth=1.5, min_share=0.0, min_count=min_points / 2):
+            near = members[np.abs(offsets - peak) < tol[members]]
+            if len(near) < min_points:
+                continue
+            normal, offset, _ = fit_line(xy[near])
+            inl = np.flatnonzero(np.abs(xy @ normal - offset) < tol)
+            inl = inl[np.abs(((angle[inl] - np.degrees(np.arctan2(normal[1], normal[0]))) + 90) % 180 - 90) < 20]
+            if len(inl) < min_points:
+                continue
+            t = xy[inl] @ np.array([-normal[1], normal[0]])
+            if np.ptp(t) < min_extent:
+                continue
+            normal, offset, rms = fit_line(xy[inl])
+            lines.append(Line(normal, offset, inl, xy[inl], rms))
+    return _merge_duplicates(lines)
+
+
+def _merge_duplicates(lines, angle_tol_deg=6.0, offset_tol=0.05) -> list[Line]:
+    lines = sorted(lines, key=lambda line: -len(line.inliers))
+    kept: list[Line] = []
+    for line in lines:
+        if not any(abs(line.normal @ k.normal) > np.cos(np.radians(angle_tol_deg))
+                   and abs(line.offset - k.offset * np.sign(line.normal @ k.normal)) < offset_tol for k in kept):
+            kept.append(line)
+    return kept
+
+
+@dataclass
+class Coverage:
+    full: bool
+    start: float  # bearing (radians) where a partial scan's coverage starts, counter-clockwise
+    end: float
+
+
+def angular_coverage(xy, gap_deg=20.0) -> Coverage:
+    """Full when no bearing gap wider than `gap_deg` remains around the scanner."""
+    bearing = np.sort(np.arctan2(xy[:, 1], xy[:, 0]))
+    gaps = np.diff(np.concatenate([bearing, bearing[:1] + 2 * np.pi]))
+    k = int(np.argmax(gaps))
+    if gaps[k] < np.radians(gap_deg):
+        return Coverage(True, -np.pi, np.pi)
+    return Coverage(False, float(bearing[(k + 1) % len(bearing)]), float(bearing[k]))
+
+
+def footprint_from_lines(lines, xy, coverage: Coverage, bin_deg=0.5, min_support=2):
+    """(corners (n, 2) CCW, line index per edge (-1: closed along the scan's extent))."""
+    nbins = int(round(360 / bin_deg))
+    centres = -np.pi + (np.arange(nbins) + 0.5) * np.radians(bin_deg)
+    rays = np.column_stack([np.cos(centres), np.sin(centres)])
+    best_line = np.full(nbins, -1)
+    best_dist = np.zeros(nbins)
+    for li, line in enumerate(lines):
+        b = _bins(xy[line.inliers], nbins)
+        support = np.bincount(b, minlength=nbins)
+        facing = rays @ line.normal
+        with np.errstate(divide="ignore"):
+            dist = np.where(facing > 0.05, line.offset / facing, np.inf)
+        better = (support >= min_support) & np.isfinite(dist) & (dist > best_dist)
+        best_line[better], best_dist[better] = li, dist[better]
+    order = np.arange(nbins)
+    if not coverage.full:
+        first = _bins(np.array([[np.cos(coverage.start), np.sin(coverage.start)]]), nbins)[0]
+        order = np.roll(order, -first)
+        span = int(np.ceil(np.mod(coverage.end - coverage.start, 2 * np.pi) / np.radians(bin_deg))) + 1
+        order = order[:min(span, nbins)]
+    chosen = best_line[order]
+    known = chosen >= 0
+    sequence = _unify_collinear([int(v) for v in chosen[known]], lines)
+    runs = _clean_runs(sequence, centres[order][known], lines, cyclic=coverage.full)
+    if len(runs) < (3 if coverage.full else 2):
+        return None, None
+    # Each corner with the line of the edge that starts at it (-1: not a fitted wall).
+    corners, edge_lines = [], []
+    if not coverage.full:
+        corners.append(_scan_extent_point(lines[runs[0]], coverage, True))
+        edge_lines.append(runs[0])
+    pairs = zip(runs, runs[1:] + runs[:1]) if coverage.full else zip(runs[:-1], runs[1:])
+    for a, b in pairs:
+        la, lb = lines[a], lines[b]
+        p = g2.line_intersection(la.anchor, la.direction, lb.anchor, lb.direction)
+        if p is None or abs(la.normal @ lb.normal) > np.cos(np.radians(20)):
+            # Parallel neighbours: a step hidden along the bearing where they meet.
+            bearing = _transition_bearing(la, lb)
+            corners += [_on_ray(la, bearing), _on_ray(lb, bearing)]
+            edge_lines += [-1, b]
+        else:
+            corners.append(p)
+            edge_lines.append(b)
+    if not coverage.full:
+        corners.append(_scan_extent_point(lines[runs[-1]], coverage, False))
+        edge_lines.append(-1)
+    poly = np.array(corners)
+    if g2.polygon_area(poly) <= 0:
+        return None, None
+    return poly, edge_lines
+
+
+def _bins(xy, nbins):
+    bearing = np.arctan2(xy[:, 1], xy[:, 0])
+    return np.minimum(((bearing + np.pi) / (2 * np.pi) * nbins).astype(int), nbins - 1)
+
+
+def _unify_collinear(sequence, lines, angle_deg=8.0, gap=0.08) -> list[int]:
+    """One id for lines that are the same wall seen twice (parallel, a few cm apart)."""
+    alias = list(range(len(lines)))
+    ids = sorted(set(sequence), key=lambda i: -len(lines[i].inliers))
+    for k, i in enumerate(ids):
+        for j in ids[:k]:
+            same_way = lines[i].normal @ lines[j].normal > np.cos(np.radians(angle_deg))
+            if same_way and alias[j] == j and np.median(np.abs(lines[j].distance(lines[i].inliers_xy))) < gap:
+                alias[i] = j
+                break
+    return [alias[v] for v in sequence]
+
+
+def _clean_runs(sequence, bearings, lines, cyclic) -> list[int]:
+    """Line ids of the footprint's walls in order, from the per-bearing choices.
+
+    Two rules close what hid a wall: a run between two runs of the same line
+    is that line (a door, a window, a column or furniture in front of it);
+    and of two neighbouring runs on parallel lines a few centimetres or more
+    apart, the shorter is what stood before the wall (furniture, a column) or
+    was seen through an opening in it (a corridor wall), never the wall. A
+    short run standing before the corner its neighbours would make is the
+    face of something in that corner (the Room 5 pillar).
+    """
+    runs = []
+    for v, b in zip(sequence, bearings):
+        if runs and runs[-1][0] == v:
+            runs[-1][2] = b
+        else:
+            runs.append([v, b, b])
+    changed = True
+    while changed and len(runs) > 2:
+        changed = False
+        runs = _merge_repeats(runs, cyclic)
+        n = len(runs)
+        for k in range(n) if cyclic else range(n - 1):
+            here, after = runs[k], runs[(k + 1) % n]
+            if k > 0 or cyclic:
+                if runs[k - 1][0] == after[0] and here[0] != after[0]:
+                    runs.pop(k)
+                    changed = True
+                    break
+            if _parallel_apart(lines[here[0]], lines[after[0]]):
+                runs.pop(k if _run_length(here, lines) < _run_length(after, lines) else (k + 1) % n)
+                changed = True
+                break
+            if (k > 0 or cyclic) and _cuts_corner(here, runs[k - 1], after, lines):
+                runs.pop(k)
+                changed = True
+                break
+    return [r[0] for r in _merge_repeats(runs, cyclic)]
+
+
+def _merge_repeats(runs, cyclic):
+    out = []
+    for r in runs:
+        if out and out[-1][0] == r[0]:
+            out[-1][2] = r[2]
+        else:
+            out.append(list(r))
+    if cyclic and len(out) > 1 and out[0][0] == out[-1][0]:
+        out[0][1] = out[-1][1]
+        out.pop()
+    return out
+
+
+def _cuts_corner(run, before, after, lines, short=0.8) -> bool:
+    if _run_length(run, lines) >= short or before[0] == after[0]:
+        return False
+    la, lb, x = lines[before[0]], lines[after[0]], lines[run[0]]
+    corner = g2.line_intersection(la.anchor, la.direction, lb.anchor, lb.direction)
+    if corner is None:
+        return True
+    mid = (run[1] + run[2]) / 2
+    return float(np.linalg.norm(corner)) > float(np.linalg.norm(_on_ray(x, mid)))
+
+
+def _parallel_apart(a: Line, b: Line, angle_deg=12.0) -> bool:
+    return abs(a.normal @ b.normal) > np.cos(np.radians(angle_deg))
+
+
+def _run_length(run, lines) -> float:
+    """Length of the stretch of its line a run's bearings cover."""
+    line = lines[run[0]]
+    return float(np.linalg.norm(_on_ray(line, run[2]) - _on_ray(line, run[1])))
+
+
+def _scan_extent_point(line: Line, coverage: Coverage, at_start: bool) -> np.ndarray:
+    """Where a partial scan's first or last wall meets the scan's extent.
+
+    A half-turn sweep (the thesis rig) ends on the line through the scanner
+    square to its mean bearing; narrower coverage ends on its extreme rays.
+    """
+    span = np.mod(coverage.end - coverage.start, 2 * np.pi)
+    if span < np.radians(170):
+        return _on_ray(line, coverage.start if at_start else coverage.end)
+    mid = coverage.start + span / 2
+    across = np.array([-np.sin(mid), np.cos(mid)])  # along the closing line, towards the start side
+    p = g2.line_intersection(np.zeros(2), across, line.anchor, line.direction)
+    return p if p is not None else _on_ray(line, coverage.start if at_start else coverage.end)
+
+
+def _on_ray(line: Line, bearing: float) -> np.ndarray:
+    ray = np.array([np.cos(bearing), np.sin(bearing)])
+    return ray * line.offset / max(ray @ line.normal, 1e-6)
+
+
+def _transition_bearing(la: Line, lb: Line) -> float:
+    ends_a = la.anchor + la.direction * (la.direction @ la.anchor)
+    ends_b = lb.anchor + lb.direction * (lb.direction @ lb.anchor)
+    mid = (ends_a + ends_b) / 2
+    return float(np.arctan2(mid[1], mid[0]))
+
+
+def refine_walls(corners, edge_lines, lines, xy, iterations=2):
+    """Refit each observed wall to the vertical points along its edge, then re-intersect."""
+    lines = list(lines)
+    tol = inlier_tolerance(xy)
+    n = len(corners)
+    for _ in range(iterations):
+        for k, li in enumerate(edge_lines):
+            if li < 0:
+                continue
+            a, b = corners[k], corners[(k + 1) % n]
+            length = np.linalg.norm(b - a)
+            t = (xy - a) @ ((b - a) / length)
+            near = np.abs(lines[li].distance(xy)) < tol
+            along = (t > 0.05) & (t < length - 0.05)
+            idx = np.flatnonzero(near & along)
+            if len(idx) >= 10:
+                normal, offset, rms = fit_line(xy[idx])
+                lines[li] = Line(normal, offset, idx, xy[idx], rms)
+        corners = _reintersect(corners, edge_lines, lines)
+    return corners, lines
+
+
+def _reintersect(corners, edge_lines, lines):
+    n = len(corners)
+    out = corners.copy()
+    for k in range(n):
+        prev, cur = edge_lines[k - 1], edge_lines[k]
+        if prev >= 0 and cur >= 0 and prev != cur:
+            p = g2.line_intersection(lines[prev].anchor, lines[prev].direction, lines[cur].anchor, lines[cur].direction)
+            if p is not None and abs(lines[prev].normal @ lines[cur].normal) < np.cos(np.radians(20)):
+                out[k] = p
+                continue
+        # A corner on one fitted line (partial-scan ends, steps): slide it onto the refit line.
+        li = cur if cur >= 0 else prev
+        if li >= 0:
+            out[k] = corners[k] - lines[li].distance(corners[k][None])[0] * lines[li].normal
+    return out
