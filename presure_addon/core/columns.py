@@ -10,18 +10,21 @@ from __future__ import annotations
 
 import numpy as np
 from scipy import ndimage
+from scipy.spatial import cKDTree
 
 from . import geometry2d as g2
 from .model import Column
 
 
-def detect_columns(xy, z, vertical, footprint, floor_z, ceiling_at, normals2d, cell=0.05, wall_clearance=0.15,
-                   min_points=25, reach=0.3, scanner_clearance=0.5) -> list[Column]:
-    """`vertical`: mask of points with horizontal normals; `ceiling_at(xy)` -> height above floor."""
-    inside = g2.point_in_polygon(xy, footprint) & (g2.distance_to_boundary(xy, footprint) > wall_clearance)
+def detect_columns(xy, z, vertical, footprint, floor_z, band_top, ceiling_at, normals2d, cell=0.05,
+                   wall_clearance=0.15, min_points=25, reach=0.3, scanner_clearance=0.5, max_side=1.5) -> list[Column]:
+    """`vertical`: points with horizontal normals; `band_top`: z below the lowest ceiling;
+    `ceiling_at(xy)` -> ceiling height above the floor."""
+    clearance = g2.distance_to_boundary(xy, footprint)
+    inside = g2.point_in_polygon(xy, footprint) & (clearance > wall_clearance)
     # Beams near the zenith converge above the scanner and give no reliable normals there.
     clear = np.linalg.norm(xy, axis=1) > scanner_clearance
-    cand = np.flatnonzero(inside & clear & vertical & (z > floor_z + 1.2))
+    cand = np.flatnonzero(inside & clear & vertical & (z > floor_z + 1.2) & (z < band_top))
     if len(cand) < min_points:
         return []
     lo = xy[cand].min(axis=0) - cell
@@ -40,18 +43,27 @@ def detect_columns(xy, z, vertical, footprint, floor_z, ceiling_at, normals2d, c
             centre = centre + _away_from_scanner(centre, angle) * (max(sides) - min(sides)) / 2
             sides = (max(sides), max(sides))
         poly = g2.ensure_ccw(g2.rectangle_polygon(centre, sides, angle))
-        near = vertical & (g2.distance_to_boundary(xy, poly) < 0.04)
+        fits = g2.point_in_polygon(poly, footprint).all() and g2.distance_to_boundary(poly, footprint).min() > 0.05
+        if max(sides) > max_side or not fits:
+            continue
+        near = vertical & inside & (g2.distance_to_boundary(xy, poly) < 0.04)
         top = floor_z + ceiling_at(centre[None])[0]
         if _runs_floor_to_ceiling(z[near], floor_z + 1.0, top - reach):
             columns.append(Column(poly, int(near.sum())))
     return columns
 
 
-def _trimmed_rectangle(xy, angle, trim=2.0):
-    """Rectangle at `angle` over the trimmed extents of the points (stray points ignored)."""
+def _trimmed_rectangle(xy, angle, trim=1.0):
+    """Rectangle at `angle` over the trimmed extents of the points (stray points ignored).
+
+    The outermost beams on a face land up to one beam gap inside its edges, so
+    each side grows by half the typical gap between neighbouring points.
+    """
     axes = np.array([[np.cos(angle), np.sin(angle)], [-np.sin(angle), np.cos(angle)]])
     local = xy @ axes.T
     lo, hi = np.percentile(local, trim, axis=0), np.percentile(local, 100 - trim, axis=0)
+    gap = np.median(cKDTree(xy).query(xy, k=2)[0][:, 1]) if len(xy) > 2 else 0.0
+    lo, hi = lo - gap / 2, hi + gap / 2
     return ((lo + hi) / 2) @ axes, tuple(hi - lo)
 
 

@@ -10,7 +10,7 @@ from .ceilings import ceiling_regions, detect_levels
 from .columns import detect_columns
 from .errors import PipelineError
 from .model import RoomModel, Wall
-from .walls import angular_coverage, detect_lines, footprint_from_lines, refine_walls
+from .walls import angular_coverage, detect_lines, footprint_from_lines, lines_from_polygon, refine_walls
 
 VERTICAL_NZ = 0.3  # |n_z| below this: a vertical surface
 HORIZONTAL_NZ = 0.9
@@ -22,11 +22,14 @@ class ModellingResult:
     figures: dict = field(default_factory=dict)
 
 
-def model_room(points, normals, floor_z, wall_band=(1.25, 0.10)) -> ModellingResult:
+def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
+               wall_band=(1.25, 0.10)) -> ModellingResult:
     """Room model from levelled points (scanner at the origin) and their normals.
 
     Walls are found in a band from `wall_band[0]` above the floor to
-    `wall_band[1]` below the lowest ceiling, above most furniture.
+    `wall_band[1]` below the lowest ceiling, above most furniture. With an
+    `envelope` (the surfacing stage's detection), its walls are refitted to
+    these points instead of being found again.
     """
     pts, nrm = np.asarray(points, float), np.asarray(normals, float)
     xy, z = pts[:, :2], pts[:, 2]
@@ -41,12 +44,16 @@ def model_room(points, normals, floor_z, wall_band=(1.25, 0.10)) -> ModellingRes
     if top - bottom < 0.3:
         bottom = floor_z + 0.3
     band = vertical & (z > bottom) & (z < top)
-    n2 = nrm[band, :2] / np.maximum(np.linalg.norm(nrm[band, :2], axis=1), 1e-9)[:, None]
-    lines = detect_lines(xy[band], n2)
     far = np.linalg.norm(xy, axis=1) > 0.5
     coverage = angular_coverage(xy[far])
-    corners, edge_lines = footprint_from_lines(lines, xy[band], coverage)
-    if corners is None:
+    if envelope is not None:
+        lines, edge_lines = lines_from_polygon(envelope.footprint, [w.observed for w in envelope.walls])
+        corners = envelope.footprint.copy()
+    else:
+        n2 = nrm[band, :2] / np.maximum(np.linalg.norm(nrm[band, :2], axis=1), 1e-9)[:, None]
+        lines = detect_lines(xy[band], n2)
+        corners, edge_lines = footprint_from_lines(lines, xy[band], coverage)
+    if corners is None or not _plausible(corners, xy):
         raise PipelineError(f"no closed footprint: found {len(lines)} wall lines, too few around the scanner")
     fit = vertical & (z > floor_z + 0.15) & (z < floor_z + max(levels) - 0.05)
     corners, lines = refine_walls(corners, edge_lines, lines, xy[fit])
@@ -55,7 +62,7 @@ def model_room(points, normals, floor_z, wall_band=(1.25, 0.10)) -> ModellingRes
     ceilings = ceiling_regions(corners, levels, xy[horizontal_above], z[horizontal_above] - floor_z)
     model = RoomModel(corners, floor_z, ceilings, partial=not coverage.full)
     plan_normals = nrm[:, :2] / np.maximum(np.linalg.norm(nrm[:, :2], axis=1), 1e-9)[:, None]
-    model.columns = detect_columns(xy, z, vertical, corners, floor_z,
+    model.columns = detect_columns(xy, z, vertical, corners, floor_z, floor_z + min(levels) - 0.05,
                                    lambda p: np.array([model.ceiling_height_at(q) for q in p]), plan_normals)
     model.walls = _walls(corners, edge_lines, xy[fit])
     figures = {
@@ -64,8 +71,15 @@ def model_room(points, normals, floor_z, wall_band=(1.25, 0.10)) -> ModellingRes
         "ceiling_levels": [round(h, 4) for h in levels],
         "columns": len(model.columns),
         "coverage": "full" if coverage.full else "partial",
+        "walls_from": "surfacing envelope" if envelope is not None else "detection",
     }
     return ModellingResult(model, figures)
+
+
+def _plausible(corners, xy, margin=1.0) -> bool:
+    """Corners within the scanned extent: parallel walls intersected far away are no room."""
+    lo, hi = xy.min(axis=0) - margin, xy.max(axis=0) + margin
+    return bool(np.all((corners >= lo) & (corners <= hi)))
 
 
 def _walls(corners, edge_lines, xy, tol=0.04) -> list[Wall]:

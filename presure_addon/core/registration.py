@@ -115,8 +115,13 @@ def _angle_between(la: Line, lb: Line) -> float:
     return float((d + np.pi / 2) % np.pi - np.pi / 2)
 
 
-def _refine(a_lines, b_lines, theta, shift, iterations, damping=1e-3, match_deg=3.0, match_m=0.1):
-    """Damped Gauss-Newton: B's wall points onto the A walls they continue: (theta, shift, rms, points)."""
+def _refine(a_lines, b_lines, theta, shift, iterations, prior=1e-3, match_deg=3.0, match_m=0.1):
+    """Gauss-Newton with a weak prior at the start: B's wall points onto the A walls they continue.
+
+    The prior holds what the shared walls leave free where the reference-wall
+    estimate put it. Returns (theta, shift, rms, points matched).
+    """
+    start = np.array([theta, *shift])
     rms, count = 0.0, 0
     for _ in range(iterations):
         rot = rotation_z(theta)[:2, :2]
@@ -145,7 +150,9 @@ def _refine(a_lines, b_lines, theta, shift, iterations, damping=1e-3, match_deg=
         count = len(r)
         w = 1.0 / np.maximum(1.0, np.abs(r) / 0.03)  # Huber: stray points count less
         h = jac.T @ (w[:, None] * jac)
-        step = np.linalg.solve(h + damping * np.trace(h) * np.eye(3), -jac.T @ (w * r))
+        lam = prior * np.trace(h)
+        pull = np.array([theta, *shift]) - start
+        step = np.linalg.solve(h + lam * np.eye(3), -(jac.T @ (w * r) + lam * pull))
         theta += step[0]
         shift = shift + step[1:]
         rms = float(np.sqrt(np.average(r ** 2, weights=w)))

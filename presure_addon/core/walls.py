@@ -141,7 +141,7 @@ def footprint_from_lines(lines, xy, coverage: Coverage, bin_deg=0.5, min_support
     chosen = best_line[order]
     known = chosen >= 0
     sequence = _unify_collinear([int(v) for v in chosen[known]], lines)
-    runs = _clean_runs(sequence, centres[order][known], lines, cyclic=coverage.full)
+    runs, edges = _clean_runs(sequence, centres[order][known], lines, cyclic=coverage.full)
     if len(runs) < (3 if coverage.full else 2):
         return None, None
     # Each corner with the line of the edge that starts at it (-1: not a fitted wall).
@@ -149,13 +149,12 @@ def footprint_from_lines(lines, xy, coverage: Coverage, bin_deg=0.5, min_support
     if not coverage.full:
         corners.append(_scan_extent_point(lines[runs[0]], coverage, True))
         edge_lines.append(runs[0])
-    pairs = zip(runs, runs[1:] + runs[:1]) if coverage.full else zip(runs[:-1], runs[1:])
-    for a, b in pairs:
+    pairs = zip(runs, runs[1:] + runs[:1], edges) if coverage.full else zip(runs[:-1], runs[1:], edges)
+    for a, b, bearing in pairs:
         la, lb = lines[a], lines[b]
         p = g2.line_intersection(la.anchor, la.direction, lb.anchor, lb.direction)
         if p is None or abs(la.normal @ lb.normal) > np.cos(np.radians(20)):
             # Parallel neighbours: a step hidden along the bearing where they meet.
-            bearing = _transition_bearing(la, lb)
             corners += [_on_ray(la, bearing), _on_ray(lb, bearing)]
             edge_lines += [-1, b]
         else:
@@ -225,7 +224,10 @@ def _clean_runs(sequence, bearings, lines, cyclic) -> list[int]:
                 runs.pop(k)
                 changed = True
                 break
-    return [r[0] for r in _merge_repeats(runs, cyclic)]
+    runs = _merge_repeats(runs, cyclic)
+    # Bearing between each run and the next: where a hidden step between parallel walls lies.
+    edges = [_mid_bearing(r[2], runs[(k + 1) % len(runs)][1]) for k, r in enumerate(runs)]
+    return [r[0] for r in runs], edges
 
 
 def _merge_repeats(runs, cyclic):
@@ -282,11 +284,24 @@ def _on_ray(line: Line, bearing: float) -> np.ndarray:
     return ray * line.offset / max(ray @ line.normal, 1e-6)
 
 
-def _transition_bearing(la: Line, lb: Line) -> float:
-    ends_a = la.anchor + la.direction * (la.direction @ la.anchor)
-    ends_b = lb.anchor + lb.direction * (lb.direction @ lb.anchor)
-    mid = (ends_a + ends_b) / 2
-    return float(np.arctan2(mid[1], mid[0]))
+def _mid_bearing(b0, b1) -> float:
+    return float(b0 + np.mod(b1 - b0, 2 * np.pi) / 2)
+
+
+def lines_from_polygon(corners, observed) -> tuple[list[Line], list[int]]:
+    """Wall lines along a footprint's edges (for refitting a known footprint to new points)."""
+    lines, edge_lines = [], []
+    n = len(corners)
+    for k in range(n):
+        a, b = corners[k], corners[(k + 1) % n]
+        t = (b - a) / np.linalg.norm(b - a)
+        normal = np.array([t[1], -t[0]])  # outward of a CCW polygon
+        offset = float(normal @ a)
+        if offset < 0:
+            normal, offset = -normal, -offset
+        lines.append(Line(normal, offset, np.zeros(0, int), np.array([a, b])))
+        edge_lines.append(k if observed[k] else -1)
+    return lines, edge_lines
 
 
 def refine_walls(corners, edge_lines, lines, xy, iterations=2):

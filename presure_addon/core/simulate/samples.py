@@ -84,7 +84,7 @@ def write_sample(sim: SimulatedRoom, out_dir: Path) -> list[Path]:
                   "x y z")
         np.savetxt(path, half.points * 100.0, fmt="%.1f", header=header, comments="")
         paths.append(path)
-    np.savetxt(out_dir / f"{name}.truth_labels.txt", sim.labels, fmt="%d")
+    np.savetxt(out_dir / f"{name}.truth.labels", sim.labels, fmt="%d")
     full = sim.room.truth_model()
     truth = {
         "room": name,

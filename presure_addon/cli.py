@@ -1,0 +1,108 @@
+"""The command line: `python -m presure_addon ...` and `blender -b -c presure ...` both land here.
+
+Every failure a user can cause prints one line (`presure: error: ...`) and
+returns a non-zero code; tracebacks appear only with PRESURE_DEBUG=1.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from .convert import WRITERS, convert_room, parse_formats, rooms_from_paths
+from .core.assessment import check_asbuilt
+from .core.errors import PresureError
+from .core.io import parse_axes
+from .core.noise import METHODS as NOISE_METHODS
+from .core.pipeline import PipelineParams
+from .core.surfacing import METHODS as CLUTTER_METHODS
+
+
+def build_parser(prog=None) -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=prog or "python -m presure_addon",
+                                     description="PreSuRe: scans of building interiors to measured room models.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    conv = sub.add_parser("convert", help="run the pipeline on a room's scans and write its model",
+                          description="Run noise removal, registration, clutter removal, modelling and assessment.")
+    conv.add_argument("scans", nargs="+", metavar="SCAN",
+                      help="SCAN_A [SCAN_B] (two halves of one room), or with --each / folders: one room per scan "
+                           "(NAME_a.* and NAME_b.* in a folder pair up)")
+    conv.add_argument("-o", "--output", required=True, type=Path, metavar="OUT_DIR")
+    conv.add_argument("--name", help="room name for the output files (default: SCAN_A's name)")
+    conv.add_argument("--each", action="store_true", help="every scan (or pair) is its own room")
+    conv.add_argument("--units", default="auto", choices=["auto", "m", "cm", "mm"])
+    conv.add_argument("--axes", help="axis mapping for data in the sensor's own frame, e.g. x,z,-y")
+    conv.add_argument("--asbuilt", nargs=3, type=float, metavar=("L", "W", "H"),
+                      help="as-built length, width, height in metres (a 2D drawing) for the accuracy")
+    conv.add_argument("--radius", type=float, help="ball radius rho in metres (default: from the scan)")
+    conv.add_argument("--noise-method", default="neighbourhood", choices=NOISE_METHODS)
+    conv.add_argument("--clutter-method", default="structure", choices=CLUTTER_METHODS)
+    conv.add_argument("--formats", default="json,labels", help=f"comma list of: {', '.join(WRITERS)}")
+    conv.add_argument("-q", "--quiet", action="store_true")
+    conv.set_defaults(func=run_convert)
+    try:
+        from .device.cli import add_subcommands
+    except ImportError:  # pyserial missing: capture is unavailable, convert still works
+        pass
+    else:
+        add_subcommands(sub)
+    return parser
+
+
+def run_convert(args) -> int:
+    formats = parse_formats(args.formats)
+    if args.axes:
+        parse_axes(args.axes)
+    if args.asbuilt:
+        check_asbuilt(args.asbuilt)
+    params = PipelineParams(args.noise_method, args.clutter_method, args.radius,
+                            tuple(args.asbuilt) if args.asbuilt else None)
+    rooms = rooms_from_paths(args.scans, args.each, args.name)
+    failed = 0
+    for room in rooms:
+        try:
+            result, written = convert_room(room, args.output, formats, params, args.units, args.axes)
+        except PresureError as err:
+            failed += 1
+            print(f"presure: error: {room.name}: {err}", file=sys.stderr)
+            continue
+        if not args.quiet:
+            print(summary(room.name, result.report, written))
+    if failed and len(rooms) > 1:
+        print(f"presure: {failed} of {len(rooms)} rooms failed", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def summary(name, report, written) -> str:
+    room = report["room"]
+    parts = [f"{name}: {room['length']:.3f} x {room['width']:.3f} x {room['height']:.3f} m",
+             f"floor {room['floor_area']:.2f} m2", f"noise {report['noise_percent']:.2f}%",
+             f"clutter {report['clutter_percent']:.2f}%"]
+    if "registration" in report:
+        parts.append(f"rotation {report['registration']['rotation_deg']:+.2f} deg")
+    if "assessment" in report:
+        parts.append(f"accuracy {report['assessment']['accuracy_percent']:.2f}%")
+    parts.append(f"{report['timings_s']['total']:.2f} s")
+    if room["partial"]:
+        parts.append("partial scan")
+    return ", ".join(parts) + "\n  " + "\n  ".join(str(p) for p in written)
+
+
+def main(argv=None, prog=None) -> int:
+    parser = build_parser(prog)
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        return args.func(args)
+    except PresureError as err:
+        print(f"presure: error: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("presure: interrupted", file=sys.stderr)
+        return 130
+    except Exception as err:  # a bug, not bad input: still one line unless debugging
+        if os.environ.get("PRESURE_DEBUG"):
+            raise
+        print(f"presure: internal error: {type(err).__name__}: {err} (set PRESURE_DEBUG=1 for details)",
+              file=sys.stderr)
+        return 2

@@ -1,0 +1,107 @@
+"""Converting rooms: scans in, NAME.report.json / NAME.labels.txt / other formats out.
+
+Outputs are written next to their final names and renamed into place only
+when every format of the room succeeded, so a failure leaves no half-written
+or partial file behind.
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .core.errors import ParameterError
+from .core.io import read_scan
+from .core.pipeline import Pipeline, PipelineParams, PipelineResult
+
+SCAN_SUFFIXES = {".txt", ".asc", ".xyz", ".pts", ".csv", ".ply", ".pcd"}
+
+
+def _write_json(result: PipelineResult, path: Path, name: str) -> None:
+    path.write_text(json.dumps(result.report, indent=1))
+
+
+def _write_labels(result: PipelineResult, path: Path, name: str) -> None:
+    np.savetxt(path, result.labels, fmt="%d")
+
+
+def _write_blend(result: PipelineResult, path: Path, name: str) -> None:
+    try:
+        from .blender.blend_writer import write_blend
+    except ImportError as err:
+        raise ParameterError(f"--formats blend needs Blender or the bpy module ({err})") from None
+    write_blend(result, path, name)
+
+
+# format -> (file suffix, writer)
+WRITERS = {
+    "json": (".report.json", _write_json),
+    "labels": (".labels.txt", _write_labels),
+    "blend": (".blend", _write_blend),
+}
+
+
+@dataclass
+class Room:
+    name: str
+    scans: list[Path]
+
+
+def parse_formats(text: str) -> list[str]:
+    formats = [f.strip() for f in text.split(",") if f.strip()]
+    unknown = [f for f in formats if f not in WRITERS]
+    if unknown or not formats:
+        raise ParameterError(f"unknown format {', '.join(unknown) or text!r}; available: {', '.join(WRITERS)}")
+    return formats
+
+
+def rooms_from_paths(paths, each: bool, name: str | None) -> list[Room]:
+    """One room of one or two half scans, or with `each` (or folders) one room per scan.
+
+    In a folder, NAME_a.* and NAME_b.* pair up as the two halves of room NAME.
+    """
+    paths = [Path(p) for p in paths]
+    if not each and not any(p.is_dir() for p in paths):
+        if len(paths) > 2:
+            raise ParameterError("one room takes one scan or two half scans; use --each for several rooms")
+        return [Room(name or _stem(paths[0]), paths)]
+    files = []
+    for p in paths:
+        files += sorted(f for f in p.iterdir() if f.suffix.lower() in SCAN_SUFFIXES) if p.is_dir() else [p]
+    rooms: dict[str, list[Path]] = {}
+    for f in files:
+        rooms.setdefault(_stem(f), []).append(f)
+    return [Room(k, sorted(v)) for k, v in rooms.items()]
+
+
+def _stem(path: Path) -> str:
+    stem = path.stem
+    for half in ("_a", "_b"):
+        if stem.endswith(half):
+            return stem[: -len(half)]
+    return stem
+
+
+def convert_room(room: Room, out_dir: Path, formats, params: PipelineParams, units="auto", axes=None,
+                 progress=None) -> tuple[PipelineResult, list[Path]]:
+    scans = [read_scan(p, units=units, axes=axes) for p in room.scans]
+    result = Pipeline(scans, params, progress).run_all()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    staged = []
+    try:
+        for fmt in formats:
+            suffix, writer = WRITERS[fmt]
+            final = out_dir / f"{room.name}{suffix}"
+            temp = final.with_name(f".{final.name}.partial{final.suffix}")
+            writer(result, temp, room.name)
+            staged.append((temp, final))
+    except BaseException:
+        for temp, _ in staged:
+            temp.unlink(missing_ok=True)
+        raise
+    for temp, final in staged:
+        os.replace(temp, final)
+    return result, [final for _, final in staged]

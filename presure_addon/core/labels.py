@@ -1,0 +1,75 @@
+"""Per-point labels against the room model: what each scanned point is.
+
+A point within the range-dependent tolerance of a modelled surface takes
+that surface's label (nearest first); a point inside the room near none is
+clutter; a point beyond the room's envelope (seen through a window or a door,
+or a multipath return behind a wall) is noise, as is one the noise stage removed.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import geometry2d as g2
+from .model import CEILING, CLUTTER, COLUMN, FLOOR, NOISE, WALL, RoomModel
+
+
+def surface_tolerance(ranges, base=0.035, per_metre=0.006) -> np.ndarray:
+    return base + per_metre * np.asarray(ranges)
+
+
+def ceiling_z(model: RoomModel, xy) -> np.ndarray:
+    """Ceiling height (levelled z) over each plan point: the lowest region that holds it."""
+    z = np.full(len(xy), model.floor_z + model.height)
+    claimed = np.zeros(len(xy), bool)
+    for c in sorted(model.ceilings, key=lambda c: c.height):
+        inside = ~claimed & g2.point_in_polygon(xy, c.polygon)
+        z[inside] = model.floor_z + c.height
+        claimed |= inside
+    return z
+
+
+def label_points(points, ranges, keep, model: RoomModel) -> np.ndarray:
+    pts = np.asarray(points, float)
+    xy, z = pts[:, :2], pts[:, 2]
+    tol = surface_tolerance(ranges)
+    inside = g2.point_in_polygon(xy, model.footprint)
+    d_wall = g2.distance_to_boundary(xy, model.footprint)
+    top = ceiling_z(model, xy)
+    distances = {
+        FLOOR: np.abs(z - model.floor_z),
+        CEILING: np.minimum(np.abs(z - top), _step_distance(model, xy, z, tol)),
+        WALL: np.where(z < top + tol, d_wall, np.inf),
+        COLUMN: _column_distance(model, xy),
+    }
+    kinds = np.array(list(distances))
+    stacked = np.vstack(list(distances.values()))
+    nearest = stacked.argmin(axis=0)
+    labels = np.where(stacked.min(axis=0) <= tol, kinds[nearest], CLUTTER).astype(np.uint8)
+    beyond = (~inside & (d_wall > tol)) | (z < model.floor_z - tol) | (z > top + tol)
+    labels[beyond | ~np.asarray(keep, bool)] = NOISE
+    return labels
+
+
+def _step_distance(model, xy, z, tol) -> np.ndarray:
+    """Distance to the vertical faces where a lower ceiling steps up to a higher one."""
+    d = np.full(len(xy), np.inf)
+    main = model.floor_z + model.height
+    for c in model.ceilings:
+        low = model.floor_z + c.height
+        if low >= main - 1e-6:
+            continue
+        between = (z > low - tol) & (z < main + tol)
+        d[between] = np.minimum(d[between], g2.distance_to_boundary(xy[between], c.polygon))
+    return d
+
+
+def _column_distance(model, xy) -> np.ndarray:
+    d = np.full(len(xy), np.inf)
+    for col in model.columns:
+        inside = g2.point_in_polygon(xy, col.polygon)
+        d = np.minimum(d, np.where(inside, 0.0, g2.distance_to_boundary(xy, col.polygon)))
+    return d
+
+
+def structure_mask(labels) -> np.ndarray:
+    return np.isin(labels, (FLOOR, CEILING, WALL, COLUMN))
