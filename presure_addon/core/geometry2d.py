@@ -134,3 +134,18 @@ def triangulate(poly) -> np.ndarray:
 
 def _cross(a, b, c) -> float:
     return float((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+
+
+def is_simple(poly) -> bool:
+    """No two non-adjacent edges of the closed polygon cross."""
+    p = np.asarray(poly, float)
+    n = len(p)
+    for i in range(n):
+        a, b = p[i], p[(i + 1) % n]
+        for j in range(i + 2, n):
+            if i == 0 and j == n - 1:
+                continue
+            c, d = p[j], p[(j + 1) % n]
+            if _cross(a, b, c) * _cross(a, b, d) < 0 and _cross(c, d, a) * _cross(c, d, b) < 0:
+                return False
+    return True

@@ -52,7 +52,7 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
     else:
         n2 = nrm[band, :2] / np.maximum(np.linalg.norm(nrm[band, :2], axis=1), 1e-9)[:, None]
         lines = detect_lines(xy[band], n2)
-        corners, edge_lines = footprint_from_lines(lines, xy[band], coverage)
+        corners, edge_lines = _footprint(lines, xy, band, coverage)
     if corners is None or not _plausible(corners, xy):
         raise PipelineError(f"no closed footprint: found {len(lines)} wall lines, too few around the scanner")
     fit = vertical & (z > floor_z + 0.15) & (z < floor_z + max(levels) - 0.05)
@@ -74,6 +74,21 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
         "walls_from": "surfacing envelope" if envelope is not None else "detection",
     }
     return ModellingResult(model, figures)
+
+
+def _footprint(lines, xy, band, coverage, attempts=6):
+    """Footprint from the lines; a stray line that breaks it (a corner far outside the scan, edges
+    that cross) is dropped, weakest first, and the footprint is found again."""
+    lines = list(lines)
+    for _ in range(attempts):
+        corners, edge_lines = footprint_from_lines(lines, xy[band], coverage)
+        if corners is not None and _plausible(corners, xy) and g2.is_simple(corners):
+            return corners, edge_lines
+        used = sorted({e for e in (edge_lines or []) if e >= 0}, key=lambda i: len(lines[i].inliers))
+        if not used:
+            break
+        lines.pop(used[0])
+    return None, None
 
 
 def _plausible(corners, xy, margin=1.0) -> bool:

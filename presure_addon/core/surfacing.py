@@ -86,7 +86,7 @@ def ball_mesh(points, origin, radius) -> np.ndarray:
     v = np.cross(mean, u)
     denom = 1.0 + dirs @ mean
     chart = np.column_stack([dirs @ u, dirs @ v]) / np.maximum(denom, 1e-6)[:, None]
-    tris = Delaunay(chart).simplices
+    tris = Delaunay(chart, qhull_options="Qbb Qc Qz Q12 Qt").simplices
     a, b, c = points[tris[:, 0]], points[tris[:, 1]], points[tris[:, 2]]
     la, lb, lc = np.linalg.norm(b - c, axis=1), np.linalg.norm(a - c, axis=1), np.linalg.norm(a - b, axis=1)
     area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)

@@ -1,0 +1,137 @@
+"""Benchmark: quality on the sample rooms and speed/memory against scan size.
+
+    .venv/bin/python benchmarks/bench_pipeline.py            # both tables
+    .venv/bin/python benchmarks/bench_pipeline.py quality    # the quality table only
+    .venv/bin/python benchmarks/bench_pipeline.py speed 50000 200000 1000000 5000000
+
+Large scans are simulated once (a denser rig over Room 5, both halves) and
+cached in benchmarks/.cache/. Each size runs in a fresh process so its peak
+memory is its own.
+"""
+from __future__ import annotations
+
+import json
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from presure_addon.core import geometry2d as g2  # noqa: E402
+from presure_addon.core.io import Scan, read_scan  # noqa: E402
+from presure_addon.core.pipeline import Pipeline, PipelineParams  # noqa: E402
+
+CACHE = REPO / "benchmarks" / ".cache"
+SAMPLES = REPO / "sample_scans"
+
+
+def f1(pred, true):
+    tp = np.count_nonzero(pred & true)
+    return 2 * tp / max(np.count_nonzero(pred) + np.count_nonzero(true), 1)
+
+
+def quality_row(name, params=PipelineParams()):
+    truth = json.loads((SAMPLES / f"{name}.truth.json").read_text())
+    scans = [read_scan(SAMPLES / s) for s in truth["scans"]]
+    asb = truth["asbuilt"]
+    params = PipelineParams(params.noise_method, params.clutter_method, params.radius,
+                            (asb["length"], asb["width"], asb["height"]))
+    res = Pipeline(scans, params).run_all()
+    true = np.loadtxt(SAMPLES / f"{name}.truth.labels", dtype=int)
+    lab = res.labels
+    tm = truth["model"]
+    fp_true = np.array(tm["footprint"])
+    corners = [np.linalg.norm(fp_true - c, axis=1).min() for c in res.model.footprint]
+    ceil_err = max(min(abs(c.height - t["height"]) for c in res.model.ceilings) for t in tm["ceilings"])
+    structure_t, structure_p = np.isin(true, (2, 3, 4, 5)), np.isin(lab, (2, 3, 4, 5))
+    cols_found = sum(any(g2.polygon_iou(c.polygon, np.array(t)) > 0.3 for c in res.model.columns)
+                     for t in tm["columns"])
+    return {
+        "room": name,
+        "iou": g2.polygon_iou(res.model.footprint, fp_true),
+        "corner_cm": 100 * float(np.median(corners)),
+        "height_cm": 100 * abs(res.model.height - tm["height"]),
+        "ceiling_cm": 100 * ceil_err,
+        "columns": f"{cols_found}/{len(tm['columns'])}+{len(res.model.columns) - cols_found}",
+        "accuracy": res.report["assessment"]["accuracy_percent"],
+        "noise_recall": np.count_nonzero((lab == 0) & (true == 0)) / max(np.count_nonzero(true == 0), 1),
+        "structure_lost": np.count_nonzero((lab == 0) & structure_t) / structure_t.sum(),
+        "f1_structure": f1(structure_p, structure_t),
+        "f1_clutter": f1(lab == 1, true == 1),
+        "rotation_err_deg": (abs(res.report["registration"]["rotation_deg"] - truth["registration"]["rotation_deg"])
+                             if truth["registration"] else float("nan")),
+        "seconds": res.report["timings_s"]["total"],
+    }
+
+
+def quality_table():
+    rows = [quality_row(f"room{k}") for k in range(1, 6)]
+    cols = [("room", "{}"), ("iou", "{:.4f}"), ("corner_cm", "{:.2f}"), ("height_cm", "{:.2f}"),
+            ("ceiling_cm", "{:.2f}"), ("columns", "{}"), ("accuracy", "{:.3f}"), ("noise_recall", "{:.3f}"),
+            ("structure_lost", "{:.4f}"), ("f1_structure", "{:.4f}"), ("f1_clutter", "{:.3f}"),
+            ("rotation_err_deg", "{:.3f}"), ("seconds", "{:.2f}")]
+    print("| " + " | ".join(c for c, _ in cols) + " |")
+    print("|" + "---|" * len(cols))
+    for r in rows:
+        print("| " + " | ".join(fmt.format(r[c]) for c, fmt in cols) + " |")
+
+
+def big_scan(points: int) -> list[Path]:
+    """Room 5 scanned by a rig dense enough to give about `points` points over both halves."""
+    CACHE.mkdir(parents=True, exist_ok=True)
+    paths = [CACHE / f"room5_{points}_{h}.npy" for h in "ab"]
+    if all(p.exists() for p in paths):
+        return paths
+    from presure_addon.core.simulate.samples import simulate
+    from presure_addon.core.simulate.scanner import RigParams
+
+    scale = np.sqrt(points / 50_000)
+    rig = RigParams(pan_steps=int(141 * scale), beam_step_deg=1.0 / scale)
+    sim = simulate("room5", seed=3, rig=rig)
+    for p, half in zip(paths, sim.halves):
+        np.save(p, half.points.astype(np.float64))
+    return paths
+
+
+def speed_one(points: int) -> dict:
+    scans = [Scan(np.load(p), str(p), "m", ["x", "y", "z"], {}) for p in big_scan(points)]
+    start = time.perf_counter()
+    res = Pipeline(scans).run_all()
+    total = time.perf_counter() - start
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    t = res.report["timings_s"]
+    return {"points": sum(len(s.points) for s in scans), "total_s": total, "peak_mb": peak_mb,
+            **{k: t.get(k, 0.0) for k in ("noise", "registration", "surfacing", "modelling")}}
+
+
+def speed_table(sizes):
+    print("| points | total s | noise+levelling s | registration s | surfacing s | modelling s | peak MB |")
+    print("|---|---|---|---|---|---|---|")
+    for n in sizes:
+        big_scan(n)  # simulate outside the timed child
+        out = subprocess.run([sys.executable, __file__, "_speed_one", str(n)], capture_output=True, text=True)
+        if out.returncode:
+            print(f"| {n} | failed: {out.stderr.strip().splitlines()[-1]} |")
+            continue
+        r = json.loads(out.stdout)
+        print(f"| {r['points']:,} | {r['total_s']:.2f} | {r['noise']:.2f} | {r['registration']:.2f} | "
+              f"{r['surfacing']:.2f} | {r['modelling']:.2f} | {r['peak_mb']:.0f} |")
+
+
+if __name__ == "__main__":
+    args = sys.argv[1:]
+    if args and args[0] == "_speed_one":
+        print(json.dumps(speed_one(int(args[1]))))
+    elif args and args[0] == "quality":
+        quality_table()
+    elif args and args[0] == "speed":
+        speed_table([int(a) for a in args[1:]] or [50_000, 200_000, 1_000_000, 5_000_000])
+    else:
+        quality_table()
+        print()
+        speed_table([50_000, 200_000, 1_000_000, 5_000_000])
