@@ -1,0 +1,204 @@
+"""Live room dimensions (thesis Fig. 7.3) and the ceiling cutaway (Fig. 7.4).
+
+`dimensions` reads the evaluated model, so the numbers follow every corner or
+height edit. `show_dimensions` adds dimension objects whose geometry nodes
+draw a line and its length between two control empties, so the shown value
+updates live without Python (it survives reopening with auto-run off).
+"""
+import math
+
+import bpy
+import numpy as np
+
+from . import room as rooms
+from .points import input_identifier
+
+NODE_GROUP = "PreSuRe Dimension"
+
+
+def dimensions(room, depsgraph):
+    """Current height, wall lengths, floor area and volume of the room's model (metres)."""
+    inverse = room.matrix_world.inverted()
+    corners = {obj["presure_corner"]: inverse @ obj.matrix_world.translation
+               for obj in rooms.parts(room, "presure_corner")}
+
+    def face_area(obj):
+        return obj.evaluated_get(depsgraph).data.polygons[0].area
+
+    walls = sorted(rooms.parts(room, "presure_wall"), key=lambda w: w["presure_wall"])
+    lengths = [((corners[w["corners"][1]] - corners[w["corners"][0]]).to_2d()).length for w in walls]
+    by_label = {}
+    for obj in rooms.parts(room, "presure_label"):
+        by_label.setdefault(obj["presure_label"], []).append(obj)
+    columns = [(face_area(c), _height_of(room, c["presure_level"])) for c in by_label.get("column", [])]
+    ceilings = [(face_area(c), _height_of(room, c["presure_level"])) for c in by_label.get("ceiling", [])]
+    floor_area = sum(face_area(f) for f in by_label.get("floor", [])) - sum(a for a, _ in columns)
+    return {
+        "height": float(room.get("height", 0.0)),
+        "walls": [(w.name, length) for w, length in zip(walls, lengths)],
+        "floor_area": floor_area,
+        "volume": sum(a * h for a, h in ceilings) - sum(a * h for a, h in columns),
+    }
+
+
+def _height_of(room, level):
+    return float(room.get(rooms.level_key(level), 0.0))
+
+
+def update_properties(room, depsgraph):
+    """Write the current dimensions into the custom properties (they travel into glTF extras)."""
+    dims = dimensions(room, depsgraph)
+    for name, length in dims["walls"]:
+        bpy.data.objects[name]["length"] = round(length, 4)
+    for obj in rooms.parts(room, "presure_label"):
+        obj["area"] = round(sum(p.area for p in obj.evaluated_get(depsgraph).data.polygons), 4)
+    room["floor_area"], room["volume"] = round(dims["floor_area"], 4), round(dims["volume"], 4)
+    return dims
+
+
+def show_dimensions(room, shown=True):
+    """Add (or remove) dimension objects: one per wall on the floor, one for the room height."""
+    rooms.remove_objects(rooms.parts(room, "presure_dimension"))
+    if not shown:
+        return []
+    corners = {obj["presure_corner"]: obj for obj in rooms.parts(room, "presure_corner")}
+    centre = np.mean([c.location[:2] for c in corners.values()], axis=0)
+    made = []
+    for wall in sorted(rooms.parts(room, "presure_wall"), key=lambda w: w["presure_wall"]):
+        i, j = wall["corners"]
+        # Start at j so the upright text faces into a counter-clockwise room.
+        made.append(_dimension(room, f"{wall.name} length", corners[j], corners[i], centre))
+    top = next((o for o in rooms.parts(room, "presure_level")
+                if o["presure_level"] == 0 and o.type == "EMPTY" and _follows(o, corners.get(0))), None)
+    if top is not None:
+        made.append(_dimension(room, "Room height", corners[0], top, centre))
+    return made
+
+
+def dimensions_shown(room):
+    return bool(rooms.parts(room, "presure_dimension"))
+
+
+def _follows(level_point, corner):
+    """True if `level_point`'s x driver reads `corner` (the ceiling point above it)."""
+    if corner is None or level_point.animation_data is None:
+        return False
+    return any(v.targets[0].id == corner for fc in level_point.animation_data.drivers
+               for v in fc.driver.variables)
+
+
+def _dimension(room, name, start, end, centre):
+    mesh = bpy.data.meshes.new(name)
+    obj = bpy.data.objects.new(name, mesh)
+    obj.parent = room
+    rooms.collection_of(room).objects.link(obj)
+    obj["presure_dimension"] = name
+    mod = obj.modifiers.new(NODE_GROUP, "NODES")
+    mod.node_group = dimension_node_group()
+    mid = (np.array(start.location[:2]) + np.array(end.location[:2])) / 2
+    inward = centre - mid
+    inward = inward / (np.linalg.norm(inward) or 1.0) * 0.15
+    for socket, value in (("Start", start), ("End", end), ("Offset", (*inward, 0.02))):
+        mod[input_identifier(mod, socket)] = value
+    return obj
+
+
+def set_ceilings_hidden(room, hidden):
+    """Cutaway view: hide every ceiling of the room in the viewport and the render."""
+    for obj in rooms.parts(room, "presure_label"):
+        if obj["presure_label"] == "ceiling":
+            obj.hide_set(hidden)
+            obj.hide_render = hidden
+
+
+def ceilings_hidden(room):
+    ceilings = [o for o in rooms.parts(room, "presure_label") if o["presure_label"] == "ceiling"]
+    return bool(ceilings) and all(o.hide_get() for o in ceilings)
+
+
+def dimension_node_group():
+    """Line from Start to End (+ Offset) and its length as upright text at the middle.
+
+    The length is also stored as the point attribute "length" so scripts and
+    tests can read the shown value from the evaluated mesh.
+    """
+    group = bpy.data.node_groups.get(NODE_GROUP)
+    if group is not None:
+        return group
+    group = bpy.data.node_groups.new(NODE_GROUP, "GeometryNodeTree")
+    face = group.interface
+    face.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    face.new_socket("Start", in_out="INPUT", socket_type="NodeSocketObject")
+    face.new_socket("End", in_out="INPUT", socket_type="NodeSocketObject")
+    face.new_socket("Offset", in_out="INPUT", socket_type="NodeSocketVector")
+    size = face.new_socket("Text Size", in_out="INPUT", socket_type="NodeSocketFloat")
+    size.default_value = 0.2
+    face.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    nodes, link = group.nodes, group.links.new
+    group_in, group_out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+
+    def node(kind, **settings):
+        new = nodes.new(kind)
+        for key, value in settings.items():
+            setattr(new, key, value)
+        return new
+
+    def vector_math(operation, a, b):
+        math_node = node("ShaderNodeVectorMath", operation=operation)
+        link(a, math_node.inputs[0])
+        link(b, math_node.inputs[1])
+        return math_node
+
+    ends = []
+    for socket in ("Start", "End"):
+        info = node("GeometryNodeObjectInfo", transform_space="RELATIVE")
+        link(group_in.outputs[socket], info.inputs["Object"])
+        ends.append(vector_math("ADD", info.outputs["Location"], group_in.outputs["Offset"]).outputs[0])
+    line = node("GeometryNodeCurvePrimitiveLine")
+    link(ends[0], line.inputs["Start"])
+    link(ends[1], line.inputs["End"])
+    line_mesh = node("GeometryNodeCurveToMesh")
+    link(line.outputs["Curve"], line_mesh.inputs["Curve"])
+
+    length = vector_math("DISTANCE", ends[0], ends[1]).outputs["Value"]
+    number = node("FunctionNodeValueToString")
+    number.inputs["Decimals"].default_value = 2
+    link(length, number.inputs["Value"])
+    text = node("GeometryNodeStringJoin")
+    text.inputs["Delimiter"].default_value = " "
+    link(number.outputs["String"], text.inputs["Strings"])
+    unit = node("FunctionNodeInputString", string="m")
+    link(unit.outputs["String"], text.inputs["Strings"])
+    glyphs = node("GeometryNodeStringToCurves", align_x="CENTER", align_y="BOTTOM_BASELINE")
+    link(text.outputs["String"], glyphs.inputs["String"])
+    link(group_in.outputs["Text Size"], glyphs.inputs["Size"])
+    realized = node("GeometryNodeRealizeInstances")
+    link(glyphs.outputs["Curve Instances"], realized.inputs["Geometry"])
+    filled = node("GeometryNodeFillCurve")
+    link(realized.outputs["Geometry"], filled.inputs["Curve"])
+
+    direction = node("ShaderNodeSeparateXYZ")
+    link(vector_math("SUBTRACT", ends[1], ends[0]).outputs[0], direction.inputs["Vector"])
+    angle = node("ShaderNodeMath", operation="ARCTAN2")
+    link(direction.outputs["Y"], angle.inputs[0])
+    link(direction.outputs["X"], angle.inputs[1])
+    rotation = node("ShaderNodeCombineXYZ")
+    rotation.inputs["X"].default_value = math.pi / 2  # upright
+    link(angle.outputs[0], rotation.inputs["Z"])
+    middle = node("ShaderNodeVectorMath", operation="SCALE")
+    link(vector_math("ADD", ends[0], ends[1]).outputs[0], middle.inputs[0])
+    middle.inputs["Scale"].default_value = 0.5
+    placed = node("GeometryNodeTransform")
+    link(filled.outputs["Mesh"], placed.inputs["Geometry"])
+    link(middle.outputs[0], placed.inputs["Translation"])
+    link(rotation.outputs["Vector"], placed.inputs["Rotation"])
+
+    joined = node("GeometryNodeJoinGeometry")
+    link(line_mesh.outputs["Mesh"], joined.inputs["Geometry"])
+    link(placed.outputs["Geometry"], joined.inputs["Geometry"])
+    stored = node("GeometryNodeStoreNamedAttribute", data_type="FLOAT", domain="POINT")
+    stored.inputs["Name"].default_value = "length"
+    link(joined.outputs["Geometry"], stored.inputs["Geometry"])
+    link(length, stored.inputs["Value"])
+    link(stored.outputs["Geometry"], group_out.inputs["Geometry"])
+    return group

@@ -1,0 +1,29 @@
+"""Registration of the Blender layer: every CLASSES tuple, the scene settings, the menus."""
+import bpy
+
+from . import menus, ops, panel, props
+
+ALL_CLASSES = props.CLASSES + ops.CLASSES + panel.CLASSES + menus.CLASSES
+_registered = False
+
+
+def register():
+    global _registered
+    if _registered:  # idempotent: tests and re-enabling may call it twice
+        return
+    for cls in ALL_CLASSES:
+        bpy.utils.register_class(cls)
+    props.register_properties()
+    menus.register_menus()
+    _registered = True
+
+
+def unregister():
+    global _registered
+    if not _registered:
+        return
+    menus.unregister_menus()
+    props.unregister_properties()
+    for cls in reversed(ALL_CLASSES):
+        bpy.utils.unregister_class(cls)
+    _registered = False

@@ -1,0 +1,106 @@
+"""The work behind the operators, without bpy: reading scans and running stages.
+
+Operators gather their inputs from Blender on the main thread, hand a
+`work(progress)` callable to a Job (run on a worker thread when invoked from
+the UI, inline for scripts), and turn its plain result back into Blender data
+on the main thread. Tests call these functions directly.
+"""
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..blender.figures import STAGES, stage_figures
+from ..core.model import LABEL_NAMES, NOISE
+
+UNLABELLED = len(LABEL_NAMES)  # label of points no stage has classified yet
+
+
+class Cancelled(Exception):
+    """Raised inside the work when the user pressed Esc."""
+
+
+class Job:
+    """Runs work(progress) once; progress(fraction, message) is safe to call from any thread."""
+
+    def __init__(self, work):
+        self.work = work
+        self.fraction, self.message = 0.0, ""
+        self.result = self.error = None
+        self.cancelled = False
+        self.finished = threading.Event()
+
+    def progress(self, fraction, message=""):
+        if self.cancelled:
+            raise Cancelled()
+        self.fraction, self.message = float(fraction), message
+
+    def run(self):
+        try:
+            self.result = self.work(self.progress)
+        except Exception as err:  # handed to the main thread, reported there
+            self.error = err
+        finally:
+            self.finished.set()
+
+    def start(self):
+        threading.Thread(target=self.run, name="PreSuRe job", daemon=True).start()
+        return self
+
+
+def read_scans(paths, units="auto", axes=None):
+    """work(progress) reading each path with the core's reader -> list of Scan."""
+    from ..core.io import read_scan
+
+    def work(progress):
+        scans = []
+        for k, path in enumerate(paths):
+            progress(k / len(paths), f"Reading {path}")
+            scans.append(read_scan(path, units=units, axes=axes or None))
+        progress(1.0, "Read")
+        return scans
+    return work
+
+
+@dataclass
+class StageOutput:
+    """What one stage hands back to Blender."""
+
+    stage: str
+    figures: dict
+    points: np.ndarray = None  # (M, 3) shown points, SCAN_A's levelled frame; None: figures only
+    source: np.ndarray = None  # (M,) 0 = scan A, 1 = scan B
+    labels: np.ndarray = None  # (M,) core labels, or UNLABELLED
+    model: object = None  # RoomModel (modelling stage)
+
+
+def run_stages(scans, params, stages):
+    """work(progress) running `stages` (in STAGES order) on a fresh Pipeline -> list of StageOutput.
+
+    Each stage's prerequisites run too (the Pipeline does that), so a stage can
+    be run alone; a fresh Pipeline per call keeps Blender's data the only state.
+    """
+    from ..core.pipeline import Pipeline, PipelineParams
+
+    def work(progress):
+        pipe = Pipeline(list(scans), PipelineParams(**params), progress=progress)
+        outputs = [_run(pipe, stage) for stage in STAGES if stage in stages]
+        progress(1.0, "Done")
+        return outputs
+    return work
+
+
+def _run(pipe, stage):
+    if stage == "assessment":
+        return StageOutput(stage, stage_figures(stage, pipe.assess()))
+    method = {"noise": pipe.remove_noise, "registration": pipe.register, "surfacing": pipe.remove_clutter,
+              "modelling": pipe.model_room}[stage]
+    result = method()
+    if result is None:  # registration of a single scan: nothing to show
+        return StageOutput(stage, {})
+    labels = pipe.labels()
+    if stage in ("noise", "registration"):  # only noise is known yet
+        labels = np.where(labels == NOISE, NOISE, UNLABELLED)
+    shown = np.ones(len(labels), bool) if stage == "noise" else labels != NOISE
+    return StageOutput(stage, stage_figures(stage, result), pipe.points[shown], pipe.source[shown],
+                       labels[shown].astype(np.uint8), getattr(result, "model", None))

@@ -1,0 +1,109 @@
+"""3D View sidebar, tab "PreSuRe": the stages in order, each with its parameters and figures.
+
+Panels only lay out; each draw body is a plain function of (layout, context).
+"""
+import bpy
+
+from ..blender import figures, measure, points, stages
+from ..blender import room as rooms
+from . import ops
+from .props import active_room
+
+
+def draw_main(layout, context):
+    layout.prop(context.scene.presure, "room")
+    layout.operator(ops.PRESURE_OT_import_scan.bl_idname, icon="IMPORT")
+    room = active_room(context)
+    if room is not None:
+        scans = stages.scans_of(room)
+        layout.label(text=", ".join(f"{o['presure_scan']}: {len(o.data.vertices):,} points" for o in scans)
+                     or "No scans yet", icon="POINTCLOUD_DATA")
+    layout.operator(ops.PRESURE_OT_run_all.bl_idname, icon="PLAY")
+
+
+def draw_stage(layout, context, stage, operator, parameters=()):
+    layout.use_property_split = True
+    settings = context.scene.presure
+    for name in parameters:
+        layout.prop(settings, name)
+    layout.operator(operator.bl_idname)
+    room = active_room(context)
+    if room is not None:
+        for text in figures.headline(stage, stages.stored_figures(room, stage)):
+            layout.label(text=text, icon="INFO")
+
+
+def draw_model(layout, context):
+    draw_stage(layout, context, "modelling", ops.PRESURE_OT_model_room)
+    room = active_room(context)
+    if room is None or not rooms.parts(room, "presure_corner"):
+        return
+    column = layout.column(align=True)
+    for level in range(len(rooms.level_heights(room))):
+        column.prop(room, f'["{rooms.level_key(level)}"]', text="Height" if level == 0 else f"Level {level + 1}")
+    dims = measure.dimensions(room, context.evaluated_depsgraph_get())
+    box = layout.box().column(align=True)
+    for name, length in dims["walls"]:
+        box.label(text=f"{name}: {length:.3f} m")
+    box.label(text=f"Floor area: {dims['floor_area']:.2f} m²")
+    box.label(text=f"Volume: {dims['volume']:.2f} m³")
+    row = layout.row(align=True)
+    row.operator(ops.PRESURE_OT_toggle_dimensions.bl_idname, icon="DRIVER_DISTANCE",
+                 depress=measure.dimensions_shown(room))
+    row.operator(ops.PRESURE_OT_toggle_ceilings.bl_idname, icon="HIDE_OFF", depress=measure.ceilings_hidden(room))
+
+
+def draw_assessment(layout, context):
+    draw_stage(layout, context, "assessment", ops.PRESURE_OT_assess, ("use_asbuilt",))
+    settings = context.scene.presure
+    column = layout.column(align=True)
+    column.active = settings.use_asbuilt
+    for name in ("asbuilt_length", "asbuilt_width", "asbuilt_height"):
+        column.prop(settings, name)
+
+
+def draw_room_data(layout, context):
+    room = active_room(context)
+    if room is None:
+        return
+    layout.use_property_split = True
+    layout.prop(room, '["presure_room"]', text="Name")
+    for key in rooms.FACILITY_DEFAULTS:
+        layout.prop(room, f'["{key}"]', text=key.capitalize())
+
+
+def draw_display(layout, context):
+    mod = points.display_modifier(context.active_object)
+    layout.use_property_split = True
+    for socket in (points.SIZE_INPUT, points.BY_SOURCE_INPUT):
+        layout.prop(mod, f'["{points.input_identifier(mod, socket)}"]', text=socket)
+
+
+def _panel(idname, label, draw, parent="PRESURE_PT_main", options=(), poll=None):
+    body = {"bl_idname": idname, "bl_label": label, "bl_space_type": "VIEW_3D", "bl_region_type": "UI",
+            "bl_category": "PreSuRe", "bl_options": set(options),
+            "draw": lambda self, context: draw(self.layout, context)}
+    if parent:
+        body["bl_parent_id"] = parent
+    if poll:
+        body["poll"] = classmethod(lambda cls, context: poll(context))
+    return type(idname, (bpy.types.Panel,), body)
+
+
+def _stage(stage, operator, *parameters):
+    return lambda layout, context: draw_stage(layout, context, stage, operator, parameters)
+
+
+CLASSES = (
+    _panel("PRESURE_PT_main", "PreSuRe", draw_main, parent=None),
+    _panel("PRESURE_PT_noise", "1  Remove Noise", _stage("noise", ops.PRESURE_OT_remove_noise,
+                                                         "noise_method", "radius")),
+    _panel("PRESURE_PT_registration", "2  Register Halves", _stage("registration", ops.PRESURE_OT_register_halves)),
+    _panel("PRESURE_PT_surfacing", "3  Remove Clutter", _stage("surfacing", ops.PRESURE_OT_remove_clutter,
+                                                              "clutter_method")),
+    _panel("PRESURE_PT_modelling", "4  Model Room", draw_model),
+    _panel("PRESURE_PT_assessment", "5  Assess", draw_assessment),
+    _panel("PRESURE_PT_room_data", "Room Data", draw_room_data, options=("DEFAULT_CLOSED",)),
+    _panel("PRESURE_PT_display", "Point Display", draw_display, options=("DEFAULT_CLOSED",),
+           poll=lambda context: points.display_modifier(context.active_object) is not None),
+)

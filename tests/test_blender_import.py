@@ -1,0 +1,131 @@
+"""Scan import on real bpy: operator, options, point attributes, display, errors, undo, drag and drop."""
+import numpy as np
+import pytest
+from blender_fixtures import addon, bpy, fresh_file, write_ascii_scan  # noqa: F401  (fixtures)
+
+from presure_addon.blender import materials, points
+from presure_addon.blender import room as rooms
+from presure_addon.ui import jobs, menus
+
+pytestmark = pytest.mark.usefixtures("fresh_file")
+
+POINTS = np.random.default_rng(1).uniform((-3, -2, -1.2), (3, 2, 1.3), (2000, 3))
+
+
+@pytest.fixture
+def scan_a(tmp_path):
+    return write_ascii_scan(tmp_path / "office_a.txt", POINTS * 100)  # centimetres, like the thesis rig
+
+
+@pytest.fixture
+def scan_b(tmp_path):
+    return write_ascii_scan(tmp_path / "office_b.xyz", POINTS[:1500] + 0.5)
+
+
+def positions(obj):
+    return points.read_points(obj)
+
+
+def test_import_ascii_makes_a_room_with_a_point_object(scan_a):
+    assert bpy.ops.presure.import_scan(filepath=str(scan_a)) == {"FINISHED"}
+    room = bpy.context.scene.presure.room
+    assert rooms.is_room(room) and room.name == "office"  # NAME_a.txt: room NAME
+    (scan,) = rooms.parts(room, "presure_scan")
+    assert scan["presure_scan"] == "A" and scan["unit"] == "cm" and scan.parent == room
+    assert len(scan.data.vertices) == len(POINTS) and not scan.data.edges and not scan.data.polygons
+    assert positions(scan) == pytest.approx(POINTS, abs=1e-4)  # metres
+    assert set(points.read_attribute(scan, "source")) == {0}
+    assert set(points.read_attribute(scan, "label")) == {materials.UNLABELLED}
+    assert points.display_modifier(scan) is not None
+
+
+def test_second_half_units_and_axes(scan_a, scan_b):
+    bpy.ops.presure.import_scan(filepath=str(scan_a), second_half=str(scan_b), units="auto")
+    room = bpy.context.scene.presure.room
+    a, b = sorted(rooms.parts(room, "presure_scan"), key=lambda o: o["presure_scan"])
+    assert (a["presure_scan"], b["presure_scan"], b["unit"]) == ("A", "B", "m")
+    assert set(points.read_attribute(b, "source")) == {1}
+    bpy.ops.presure.import_scan(filepath=str(scan_b), axes="x,z,-y")
+    turned = rooms.parts(bpy.context.scene.presure.room, "presure_scan")[0]
+    expected = (POINTS[:1500] + 0.5) @ np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]], float).T
+    assert positions(turned) == pytest.approx(expected, abs=1e-4)
+
+
+def test_add_to_active_room_as_scan_b(scan_a, scan_b):
+    bpy.ops.presure.import_scan(filepath=str(scan_a))
+    bpy.ops.presure.import_scan(filepath=str(scan_b), add_to_room=True)
+    assert len(rooms.rooms(bpy.context.scene)) == 1
+    assert [o["presure_scan"] for o in rooms.parts(bpy.context.scene.presure.room, "presure_scan")] == ["A", "B"]
+    with pytest.raises(RuntimeError, match="at most two scans"):
+        bpy.ops.presure.import_scan(filepath=str(scan_b), add_to_room=True)
+
+
+def test_ply_and_pcd(tmp_path):
+    pts = POINTS.astype("<f4")
+    header = f"ply\nformat binary_little_endian 1.0\nelement vertex {len(pts)}\n" + \
+        "property float x\nproperty float y\nproperty float z\nend_header\n"
+    ply = tmp_path / "room.ply"
+    ply.write_bytes(header.encode() + pts.tobytes())
+    pcd = tmp_path / "room.pcd"
+    pcd.write_text("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+                   f"WIDTH {len(pts)}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {len(pts)}\nDATA ascii\n"
+                   + "\n".join(" ".join(f"{v:.5f}" for v in p) for p in POINTS) + "\n")
+    for path in (ply, pcd):
+        bpy.ops.presure.import_scan(filepath=str(path))
+        scan = rooms.parts(bpy.context.scene.presure.room, "presure_scan")[0]
+        assert positions(scan) == pytest.approx(POINTS, abs=1e-4)
+
+
+def test_bad_file_is_an_operator_report_and_changes_nothing(tmp_path):
+    bad = tmp_path / "bad.txt"
+    bad.write_text("1 2 3\n" * 200 + "4 five 6\n")
+    before = set(bpy.data.objects.keys()), set(bpy.data.collections.keys())
+    with pytest.raises(RuntimeError, match=r"bad\.txt:201"):  # one line naming file and line, no traceback
+        bpy.ops.presure.import_scan(filepath=str(bad))
+    assert (set(bpy.data.objects.keys()), set(bpy.data.collections.keys())) == before
+
+
+def test_import_is_undoable(scan_a):
+    bpy.ops.ed.undo_push(message="before import")
+    assert "UNDO" in bpy.types.PRESURE_OT_import_scan.bl_options
+    bpy.ops.presure.import_scan("EXEC_DEFAULT", True, filepath=str(scan_a))  # True: push an undo step, like the UI
+    assert "office" in bpy.data.objects
+    bpy.ops.ed.undo()
+    assert "office" not in bpy.data.objects
+    bpy.ops.ed.redo()
+    assert "office" in bpy.data.objects
+
+
+def shown_points(obj):
+    """{material name: (point count, radius)} of the point clouds the display instances for `obj`."""
+    shown = {}
+    for instance in bpy.context.evaluated_depsgraph_get().object_instances:
+        cloud = instance.object.data
+        if instance.is_instance and instance.parent.original == obj and len(cloud.points):
+            radius = np.empty(len(cloud.points), np.float32)
+            cloud.attributes["radius"].data.foreach_get("value", radius)
+            shown[cloud.materials[0].name] = (len(cloud.points), float(radius.mean()))
+    return shown
+
+
+def test_display_size_and_colours():
+    obj = points.point_object("p", POINTS, bpy.context.scene.collection, label=np.arange(len(POINTS)) % 6)
+    points.set_display(obj, point_size=0.05)
+    shown = shown_points(obj)
+    assert shown == {f"PreSuRe {kind}": (len(POINTS) // 6 + (k < len(POINTS) % 6), pytest.approx(0.025))
+                     for k, kind in enumerate(materials.SLOTS[:6])}
+    points.set_display(obj, colour_by_source=True)  # no source given: all scan A
+    assert set(shown_points(obj)) == {"PreSuRe scan A"}
+
+
+def test_background_job_reads_on_a_worker_thread(scan_a):
+    job = jobs.Job(jobs.read_scans([str(scan_a)])).start()
+    assert job.finished.wait(30) and job.error is None
+    assert len(job.result[0].points) == len(POINTS) and job.fraction == 1.0
+
+
+def test_menu_entries_and_drag_and_drop_handler():
+    assert menus.import_menu in bpy.types.TOPBAR_MT_file_import._dyn_ui_initialize()
+    handler = bpy.types.PRESURE_FH_scan
+    assert handler.bl_import_operator == "presure.import_scan"
+    assert set(handler.bl_file_extensions.split(";")) == {".txt", ".asc", ".xyz", ".pts", ".csv", ".ply", ".pcd"}
