@@ -3,7 +3,10 @@
 A point within the range-dependent tolerance of a modelled surface takes
 that surface's label (nearest first); a point inside the room near none is
 clutter; a point beyond the room's envelope (seen through a window or a door,
-or a multipath return behind a wall) is noise, as is one the noise stage removed.
+or a multipath return behind a wall) is noise, as is one the noise stage
+removed, unless it lies on a modelled surface: a
+grazing floor or a sparse far wall can fail the neighbourhood test and still
+be exactly where the model says a surface is (within a quarter of the tolerance).
 """
 from __future__ import annotations
 
@@ -37,17 +40,29 @@ def label_points(points, ranges, keep, model: RoomModel) -> np.ndarray:
     top = ceiling_z(model, xy)
     distances = {
         FLOOR: np.abs(z - model.floor_z),
-        CEILING: np.minimum(np.abs(z - top), _step_distance(model, xy, z, tol)),
+        CEILING: np.minimum.reduce([np.abs(z - top), _step_distance(model, xy, z, tol),
+                                    np.where(_near_step(model, xy), np.abs(z - model.floor_z - model.height), np.inf)]),
         WALL: np.where(z < top + tol, d_wall, np.inf),
         COLUMN: _column_distance(model, xy),
     }
     kinds = np.array(list(distances))
     stacked = np.vstack(list(distances.values()))
-    nearest = stacked.argmin(axis=0)
-    labels = np.where(stacked.min(axis=0) <= tol, kinds[nearest], CLUTTER).astype(np.uint8)
-    beyond = (~inside & (d_wall > tol)) | (z < model.floor_z - tol) | (z > top + tol)
-    labels[beyond | ~np.asarray(keep, bool)] = NOISE
+    nearest, closest = stacked.argmin(axis=0), stacked.min(axis=0)
+    labels = np.where(closest <= tol, kinds[nearest], CLUTTER).astype(np.uint8)
+    # Near a step between ceiling levels the higher level may still be seen.
+    roof = np.where(_near_step(model, xy), model.floor_z + model.height, top)
+    beyond = (~inside & (d_wall > tol)) | (z < model.floor_z - tol) | (z > roof + tol)
+    removed = ~np.asarray(keep, bool) & (closest > tol / 4)
+    labels[beyond | removed] = NOISE
     return labels
+
+
+def _near_step(model, xy, reach=0.3) -> np.ndarray:
+    near = np.zeros(len(xy), bool)
+    for c in model.ceilings:
+        if c.height < model.height - 1e-6:
+            near |= g2.distance_to_boundary(xy, c.polygon) < reach
+    return near
 
 
 def _step_distance(model, xy, z, tol) -> np.ndarray:
