@@ -67,18 +67,19 @@ def rooms_from_paths(paths, each: bool, name: str | None) -> list[Room]:
     if not each and not any(p.is_dir() for p in paths):
         if len(paths) > 2:
             raise ParameterError("one room takes one scan or two half scans; use --each for several rooms")
-        return [Room(name or _stem(paths[0]), paths)]
+        return [Room(name or room_name(paths[0]), paths)]
     files = []
     for p in paths:
         files += sorted(f for f in p.iterdir() if f.suffix.lower() in SCAN_SUFFIXES) if p.is_dir() else [p]
     rooms: dict[str, list[Path]] = {}
     for f in files:
-        rooms.setdefault(_stem(f), []).append(f)
+        rooms.setdefault(room_name(f), []).append(f)
     return [Room(k, sorted(v)) for k, v in rooms.items()]
 
 
-def _stem(path: Path) -> str:
-    stem = path.stem
+def room_name(path) -> str:
+    """A room is named after its scan A: NAME_a.txt -> NAME."""
+    stem = Path(path).stem
     for half in ("_a", "_b"):
         if stem.endswith(half):
             return stem[: -len(half)]

@@ -194,7 +194,7 @@ class _LinkedModel:
             i, j = wall.corners
             p, q = self.footprint[i], self.footprint[j]
             inward = np.array(self.model.wall_plane(k)[:2]) * 1e-3
-            cuts = sorted(self.edge_points[i]) if j == (i + 1) % n else []
+            cuts = sorted(self.edge_points[i], key=lambda cut: cut[0]) if j == (i + 1) % n else []
             stops = [(0.0, self.corners[i])] + cuts + [(1.0, self.corners[j])]
             spans = [self.level_at(p + (s + t) / 2 * (q - p) + inward) for (s, _), (t, _) in zip(stops, stops[1:])]
             top = []  # wall top from corner j back to corner i, stepping where the ceiling level changes

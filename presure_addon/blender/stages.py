@@ -8,6 +8,7 @@ only that stage's object. Figures are stored on the room empty as
 """
 import os
 
+import bpy
 import numpy as np
 
 from ..core.io import Scan
@@ -36,7 +37,7 @@ def scans_of(room):
 
 def scan_of(obj):
     """A scan object's current points (edits included) as the core's Scan."""
-    return Scan(points.read_points(obj), obj["path"], obj["unit"], ["x", "y", "z"], {})
+    return Scan(points.read_points(obj), obj.get("path", obj.name), obj.get("unit", "m"), ["x", "y", "z"], {})
 
 
 def add_stage(room, output):
@@ -46,7 +47,8 @@ def add_stage(room, output):
         return None
     rooms.remove_objects([o for o in rooms.parts(room, "presure_stage") if o["presure_stage"] == output.stage])
     for other in rooms.parts(room, "presure_stage") + scans_of(room):
-        other.hide_set(True)  # show the newest stage; the others stay for comparison
+        if other.name in bpy.context.view_layer.objects:
+            other.hide_set(True)  # show the newest stage; the others stay for comparison
     obj = points.point_object(f"{room.name} {TITLES[output.stage]}", output.points, rooms.collection_of(room),
                               parent=room, source=output.source, label=output.labels,
                               colour_by_source=output.stage == "registration")

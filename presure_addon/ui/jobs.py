@@ -11,7 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..blender.figures import STAGES, stage_figures
+from ..core.io import read_scan
 from ..core.model import LABEL_NAMES, NOISE
+from ..core.pipeline import Pipeline, PipelineParams
 
 UNLABELLED = len(LABEL_NAMES)  # label of points no stage has classified yet
 
@@ -50,8 +52,6 @@ class Job:
 
 def read_scans(paths, units="auto", axes=None):
     """work(progress) reading each path with the core's reader -> list of Scan."""
-    from ..core.io import read_scan
-
     def work(progress):
         scans = []
         for k, path in enumerate(paths):
@@ -80,8 +80,6 @@ def run_stages(scans, params, stages):
     Each stage's prerequisites run too (the Pipeline does that), so a stage can
     be run alone; a fresh Pipeline per call keeps Blender's data the only state.
     """
-    from ..core.pipeline import Pipeline, PipelineParams
-
     def work(progress):
         pipe = Pipeline(list(scans), PipelineParams(**params), progress=progress)
         outputs = [_run(pipe, stage) for stage in STAGES if stage in stages]

@@ -17,6 +17,7 @@ from bpy_extras.io_utils import ImportHelper
 
 from ..blender import figures, measure, rollback, stages
 from ..blender import room as rooms
+from ..convert import room_name
 from ..core.errors import PresureError
 from . import jobs
 from .props import active_room
@@ -169,12 +170,6 @@ class PRESURE_OT_import_scan(_JobOperator, bpy.types.Operator, ImportHelper):
         context.scene.presure.room = room
         count = sum(len(s.points) for s in scans)
         return f"Imported {count:,} points into {room.name} ({', '.join(o.name for o in made)})"
-
-
-def room_name(path):
-    """A room is named after its scan A: NAME_a.txt -> NAME (as the command line does)."""
-    stem = os.path.splitext(os.path.basename(path))[0]
-    return stem[:-2] if stem[-2:] in ("_a", "_b") else stem
 
 
 class _StageOperator(_JobOperator):
