@@ -11,6 +11,7 @@ import bpy
 import numpy as np
 
 from . import room as rooms
+from .nodes import new_geometry_group
 from .points import input_identifier
 
 NODE_GROUP = "PreSuRe Dimension"
@@ -125,17 +126,11 @@ def dimension_node_group():
     group = bpy.data.node_groups.get(NODE_GROUP)
     if group is not None:
         return group
-    group = bpy.data.node_groups.new(NODE_GROUP, "GeometryNodeTree")
-    face = group.interface
-    face.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
-    face.new_socket("Start", in_out="INPUT", socket_type="NodeSocketObject")
-    face.new_socket("End", in_out="INPUT", socket_type="NodeSocketObject")
-    face.new_socket("Offset", in_out="INPUT", socket_type="NodeSocketVector")
-    size = face.new_socket("Text Size", in_out="INPUT", socket_type="NodeSocketFloat")
-    size.default_value = 0.2
-    face.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    group, sockets, group_in, group_out = new_geometry_group(NODE_GROUP, [
+        ("Start", "NodeSocketObject"), ("End", "NodeSocketObject"), ("Offset", "NodeSocketVector"),
+        ("Text Size", "NodeSocketFloat")])
+    sockets["Text Size"].default_value = 0.2
     nodes, link = group.nodes, group.links.new
-    group_in, group_out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
 
     def node(kind, **settings):
         new = nodes.new(kind)

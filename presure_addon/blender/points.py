@@ -10,6 +10,7 @@ import bpy
 import numpy as np
 
 from . import materials
+from .nodes import new_geometry_group
 
 NODE_GROUP = "PreSuRe Points"
 SIZE_INPUT = "Point Size"
@@ -79,16 +80,12 @@ def points_node_group():
     group = bpy.data.node_groups.get(NODE_GROUP)
     if group is not None:
         return group
-    group = bpy.data.node_groups.new(NODE_GROUP, "GeometryNodeTree")
-    face = group.interface
-    face.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
-    size = face.new_socket(SIZE_INPUT, in_out="INPUT", socket_type="NodeSocketFloat")
+    group, sockets, group_in, group_out = new_geometry_group(NODE_GROUP, [
+        (SIZE_INPUT, "NodeSocketFloat"), (BY_SOURCE_INPUT, "NodeSocketBool")])
+    size = sockets[SIZE_INPUT]
     size.default_value, size.min_value, size.subtype = 0.01, 0.0, "DISTANCE"
-    face.new_socket(BY_SOURCE_INPUT, in_out="INPUT", socket_type="NodeSocketBool")
-    face.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
 
     nodes, link = group.nodes, group.links.new
-    group_in, group_out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
     radius = nodes.new("ShaderNodeMath")
     radius.operation, radius.inputs[1].default_value = "MULTIPLY", 0.5
     link(group_in.outputs[SIZE_INPUT], radius.inputs[0])

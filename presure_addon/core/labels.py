@@ -20,28 +20,18 @@ def surface_tolerance(ranges, base=0.035, per_metre=0.006) -> np.ndarray:
     return base + per_metre * np.asarray(ranges)
 
 
-def ceiling_z(model: RoomModel, xy) -> np.ndarray:
-    """Ceiling height (levelled z) over each plan point: the lowest region that holds it."""
-    z = np.full(len(xy), model.floor_z + model.height)
-    claimed = np.zeros(len(xy), bool)
-    for c in sorted(model.ceilings, key=lambda c: c.height):
-        inside = ~claimed & g2.point_in_polygon(xy, c.polygon)
-        z[inside] = model.floor_z + c.height
-        claimed |= inside
-    return z
-
-
 def label_points(points, ranges, keep, model: RoomModel) -> np.ndarray:
     pts = np.asarray(points, float)
     xy, z = pts[:, :2], pts[:, 2]
     tol = surface_tolerance(ranges)
     inside = g2.point_in_polygon(xy, model.footprint)
     d_wall = g2.distance_to_boundary(xy, model.footprint)
-    top = ceiling_z(model, xy)
+    top = model.floor_z + model.ceiling_heights(xy)
+    # Near a step between ceiling levels the higher level may still be seen.
+    roof = np.where(_near_step(model, xy), model.floor_z + model.height, top)
     distances = {
         FLOOR: np.abs(z - model.floor_z),
-        CEILING: np.minimum.reduce([np.abs(z - top), _step_distance(model, xy, z, tol),
-                                    np.where(_near_step(model, xy), np.abs(z - model.floor_z - model.height), np.inf)]),
+        CEILING: np.minimum.reduce([np.abs(z - top), np.abs(z - roof), _step_distance(model, xy, z, tol)]),
         WALL: np.where(z < top + tol, d_wall, np.inf),
         COLUMN: _column_distance(model, xy),
     }
@@ -49,8 +39,6 @@ def label_points(points, ranges, keep, model: RoomModel) -> np.ndarray:
     stacked = np.vstack(list(distances.values()))
     nearest, closest = stacked.argmin(axis=0), stacked.min(axis=0)
     labels = np.where(closest <= tol, kinds[nearest], CLUTTER).astype(np.uint8)
-    # Near a step between ceiling levels the higher level may still be seen.
-    roof = np.where(_near_step(model, xy), model.floor_z + model.height, top)
     beyond = (~inside & (d_wall > tol)) | (z < model.floor_z - tol) | (z > roof + tol)
     removed = ~np.asarray(keep, bool) & (closest > tol / 4)
     labels[beyond | removed] = NOISE

@@ -80,11 +80,19 @@ class RoomModel:
         inward = np.array(self.wall_plane(index)[:2]) * 1e-3
         return self.ceiling_height_at(mid + inward)
 
-    def ceiling_height_at(self, xy) -> float:
+    def ceiling_heights(self, xy) -> np.ndarray:
+        """Ceiling height above the floor over each plan point (m, 2): the lowest region holding it."""
+        xy = np.asarray(xy, float)
+        heights = np.full(len(xy), self.height)
+        claimed = np.zeros(len(xy), bool)
         for c in sorted(self.ceilings, key=lambda c: c.height):
-            if g2.point_in_polygon(np.asarray(xy, float)[None], c.polygon)[0]:
-                return c.height
-        return self.height
+            inside = ~claimed & g2.point_in_polygon(xy, c.polygon)
+            heights[inside] = c.height
+            claimed |= inside
+        return heights
+
+    def ceiling_height_at(self, xy) -> float:
+        return float(self.ceiling_heights(np.asarray(xy, float)[None])[0])
 
     @property
     def length_width(self) -> tuple[float, float]:

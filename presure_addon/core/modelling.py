@@ -10,6 +10,7 @@ from .ceilings import ceiling_regions, detect_levels
 from .columns import detect_columns
 from .errors import PipelineError
 from .model import RoomModel, Wall
+from .normals import plan_normals
 from .walls import angular_coverage, detect_lines, footprint_from_lines, lines_from_polygon, refine_walls
 
 VERTICAL_NZ = 0.3  # |n_z| below this: a vertical surface
@@ -35,6 +36,7 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
     xy, z = pts[:, :2], pts[:, 2]
     nz = np.abs(nrm[:, 2])
     vertical, horizontal = nz < VERTICAL_NZ, nz > HORIZONTAL_NZ
+    facing = plan_normals(nrm)
     levels = detect_levels(z[horizontal], floor_z)
     if not levels:
         raise PipelineError("no ceiling found: too few horizontal points above the scanner")
@@ -50,9 +52,8 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
         lines, edge_lines = lines_from_polygon(envelope.footprint, [w.observed for w in envelope.walls])
         corners = envelope.footprint.copy()
     else:
-        n2 = nrm[band, :2] / np.maximum(np.linalg.norm(nrm[band, :2], axis=1), 1e-9)[:, None]
-        lines = detect_lines(xy[band], n2)
-        corners, edge_lines = _footprint(lines, xy, band, coverage)
+        lines = detect_lines(xy[band], facing[band])
+        corners, edge_lines = _footprint(lines, xy, coverage)
     if corners is None or not _plausible(corners, xy):
         raise PipelineError(f"no closed footprint: found {len(lines)} wall lines, too few around the scanner")
     fit = vertical & (z > floor_z + 0.15) & (z < floor_z + max(levels) - 0.05)
@@ -61,9 +62,8 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
     levels = detect_levels(z[horizontal_above], floor_z) or levels
     ceilings = ceiling_regions(corners, levels, xy[horizontal_above], z[horizontal_above] - floor_z)
     model = RoomModel(corners, floor_z, ceilings, partial=not coverage.full)
-    plan_normals = nrm[:, :2] / np.maximum(np.linalg.norm(nrm[:, :2], axis=1), 1e-9)[:, None]
     model.columns = detect_columns(xy, z, vertical, corners, floor_z, floor_z + min(levels) - 0.05,
-                                   lambda p: np.array([model.ceiling_height_at(q) for q in p]), plan_normals)
+                                   model.ceiling_heights, facing)
     model.walls = _walls(corners, edge_lines, xy[fit])
     figures = {
         "wall_lines_found": len(lines),
@@ -76,15 +76,15 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
     return ModellingResult(model, figures)
 
 
-def _footprint(lines, xy, band, coverage, attempts=6):
+def _footprint(lines, xy, coverage, attempts=6):
     """Footprint from the lines; a stray line that breaks it (a corner far outside the scan, edges
     that cross) is dropped, weakest first, and the footprint is found again."""
     lines = list(lines)
     for _ in range(attempts):
-        corners, edge_lines = footprint_from_lines(lines, xy[band], coverage)
+        corners, edge_lines = footprint_from_lines(lines, coverage)
         if corners is not None and _plausible(corners, xy) and g2.is_simple(corners):
             return corners, edge_lines
-        used = sorted({e for e in (edge_lines or []) if e >= 0}, key=lambda i: len(lines[i].inliers))
+        used = sorted({e for e in (edge_lines or []) if e >= 0}, key=lambda i: lines[i].support)
         if not used:
             break
         lines.pop(used[0])

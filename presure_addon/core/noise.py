@@ -13,7 +13,7 @@ windows and doors) are found later against the room model (labels.py).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from .errors import ParameterError
@@ -26,11 +26,19 @@ METHODS = ("neighbourhood", "histogram")
 class NoiseResult:
     keep: np.ndarray  # (N,) True for clean points
     method: str
-    figures: dict = field(default_factory=dict)
+    tilt_deg: list[float] | None = None  # per scan, when the pipeline levelled them too
 
     @property
     def noise_percent(self) -> float:
         return percent_removed(self.keep)
+
+    @property
+    def figures(self) -> dict:
+        figures = {"method": self.method, "raw": len(self.keep), "clean": int(np.count_nonzero(self.keep)),
+                   "noise_percent": round(self.noise_percent, 3)}
+        if self.tilt_deg is not None:
+            figures["tilt_deg"] = [round(t, 3) for t in self.tilt_deg]
+        return figures
 
 
 def percent_removed(keep) -> float:
@@ -53,10 +61,7 @@ def remove_noise(points, origin=(0.0, 0.0, 0.0), method="neighbourhood", k=8, to
         keep = _histogram(pts, cell)
     else:
         raise ParameterError(f"unknown noise method {method!r}; choose one of {', '.join(METHODS)}")
-    result = NoiseResult(keep, method)
-    result.figures = {"method": method, "raw": len(pts), "clean": int(keep.sum()),
-                      "noise_percent": round(result.noise_percent, 3)}
-    return result
+    return NoiseResult(keep, method)
 
 
 def _neighbourhood(pts, origin, k, tolerance, min_consistent):

@@ -30,3 +30,9 @@ def estimate_normals(points, origin=(0.0, 0.0, 0.0), k=8) -> np.ndarray:
     flip = np.einsum("ij,ij->i", normals, origin - pts) < 0
     normals[flip] *= -1
     return normals
+
+
+def plan_normals(normals) -> np.ndarray:
+    """Unit horizontal directions (N, 2) of the normals: a vertical surface's facing in plan."""
+    n2 = np.asarray(normals)[:, :2]
+    return n2 / np.maximum(np.linalg.norm(n2, axis=1), 1e-9)[:, None]

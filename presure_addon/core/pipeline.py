@@ -32,6 +32,17 @@ class PipelineParams:
 
 
 @dataclass
+class _Half:
+    """One scan after preprocessing: all its points and normals levelled (then registered)."""
+
+    points: np.ndarray
+    normals: np.ndarray  # zero where the noise stage removed the point
+    floor_z: float
+    keep: np.ndarray
+    tilt_deg: float
+
+
+@dataclass
 class PipelineResult:
     model: RoomModel
     points: np.ndarray
@@ -50,10 +61,11 @@ class Pipeline:
         self.progress = progress or (lambda fraction, message: None)
         self.timings: dict[str, float] = {}
         self.source = np.concatenate([np.full(len(s.points), k, np.uint8) for k, s in enumerate(self.scans)])
-        self._levelled: list | None = None  # per scan: points, normals, floor_z, keep
+        self._halves: list[_Half] | None = None
         self.noise: noise_stage.NoiseResult | None = None
         self.registration: RegistrationResult | None = None
         self._registered = False
+        self._stack = None  # points and normals of all halves, once registered
         self.surfacing: SurfacingResult | None = None
         self.modelling: ModellingResult | None = None
         self.assessment: AssessmentResult | None = None
@@ -72,48 +84,46 @@ class Pipeline:
         return self.noise
 
     def _remove_noise(self):
-        levelled, keeps = [], []
+        halves = []
         for scan in self.scans:
-            result = noise_stage.remove_noise(scan.points, method=self.params.noise_method)
-            clean = scan.points[result.keep]
+            keep = noise_stage.remove_noise(scan.points, method=self.params.noise_method).keep
+            clean = scan.points[keep]
             if len(clean) < 100:
                 raise PipelineError(f"{scan.path}: only {len(clean)} points left after noise removal")
             normals = estimate_normals(clean)
             lev = level(clean, normals)
             all_normals = np.zeros_like(scan.points)
-            all_normals[result.keep] = normals @ lev.rotation.T
-            levelled.append([scan.points @ lev.rotation.T, all_normals, lev.floor_z, result.keep, lev])
-            keeps.append(result.keep)
-        self._levelled = levelled
-        keep = np.concatenate(keeps)
-        result = noise_stage.NoiseResult(keep, self.params.noise_method)
-        result.figures = {"method": result.method, "raw": len(keep), "clean": int(keep.sum()),
-                          "noise_percent": round(result.noise_percent, 3),
-                          "tilt_deg": [round(lv[4].tilt_deg, 3) for lv in levelled]}
-        return result
+            all_normals[keep] = normals @ lev.rotation.T
+            halves.append(_Half(scan.points @ lev.rotation.T, all_normals, lev.floor_z, keep, lev.tilt_deg))
+        self._halves = halves
+        return noise_stage.NoiseResult(np.concatenate([h.keep for h in halves]), self.params.noise_method,
+                                       [h.tilt_deg for h in halves])
 
     def register(self) -> RegistrationResult | None:
         self.remove_noise()
         if len(self.scans) == 1 or self._registered:
             return self.registration
-        a, b = self._levelled
-        ka, kb = a[3], b[3]
+        a, b = self._halves
         self.registration = self._timed("registration", 0.3, "Registering halves", lambda: register_halves(
-            a[0][ka], a[1][ka], a[2], b[0][kb], b[1][kb], b[2]))
-        b[0], b[1] = self.registration.apply(b[0]), self.registration.apply_normals(b[1])
+            a.points[a.keep], a.normals[a.keep], a.floor_z, b.points[b.keep], b.normals[b.keep], b.floor_z))
+        b.points, b.normals = self.registration.apply(b.points), self.registration.apply_normals(b.normals)
         self._registered = True
         return self.registration
 
     @property
     def points(self) -> np.ndarray:
         """All input points (SCAN_A then SCAN_B) in SCAN_A's levelled frame."""
-        self.register()
-        return np.vstack([lv[0] for lv in self._levelled])
+        return self._stacked()[0]
 
     @property
     def normals(self) -> np.ndarray:
+        return self._stacked()[1]
+
+    def _stacked(self):
         self.register()
-        return np.vstack([lv[1] for lv in self._levelled])
+        if self._stack is None:
+            self._stack = (np.vstack([h.points for h in self._halves]), np.vstack([h.normals for h in self._halves]))
+        return self._stack
 
     @property
     def origins(self) -> list[np.ndarray]:
@@ -126,7 +136,7 @@ class Pipeline:
     @property
     def floor_z(self) -> float:
         self.remove_noise()
-        return self._levelled[0][2]
+        return self._halves[0].floor_z
 
     # -- Surfacing and reconstruction ----------------------------------------------------
     def remove_clutter(self) -> SurfacingResult:

@@ -18,6 +18,7 @@ import numpy as np
 
 from .errors import PipelineError
 from .frames import rotation_z
+from .normals import plan_normals
 from .walls import Line, detect_lines
 
 BAND = (1.0, 2.2)  # metres above the floor: walls, above most furniture
@@ -57,7 +58,7 @@ def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error
     if not pairs:
         raise PipelineError("cannot register the halves: no straight side wall seen by both")
     angles = [_angle_between(la, lb) for la, lb in pairs]
-    weights = [min(len(la.inliers), len(lb.inliers)) for la, lb in pairs]
+    weights = [min(la.support, lb.support) for la, lb in pairs]
     theta = float(np.average(angles, weights=weights))
     if abs(np.degrees(theta)) > max_turn_error_deg:
         raise PipelineError(f"the second scan does not fit the first: its side walls differ by "
@@ -89,8 +90,7 @@ def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error
 def _band(pts, nrm, floor_z):
     z = pts[:, 2] - floor_z
     keep = (np.abs(nrm[:, 2]) < 0.3) & (z > BAND[0]) & (z < BAND[1])
-    n2 = nrm[keep, :2]
-    return pts[keep, :2], n2 / np.maximum(np.linalg.norm(n2, axis=1), 1e-9)[:, None]
+    return pts[keep, :2], plan_normals(nrm[keep])
 
 
 def _side_walls(lines, max_angle_deg=20.0) -> dict:
@@ -100,11 +100,11 @@ def _side_walls(lines, max_angle_deg=20.0) -> dict:
         side = int(np.sign(line.normal[1]))
         if abs(line.normal[1]) < np.cos(np.radians(max_angle_deg)):
             continue
-        t = line.inliers_xy @ line.direction
+        t = line.points @ line.direction
         # The reference wall runs past the scanner: both halves see part of it.
         if t.min() > 0.5 or t.max() < -0.5:
             continue
-        if side not in best or len(line.inliers) > len(best[side].inliers):
+        if side not in best or line.support > best[side].support:
             best[side] = line
     return best
 
@@ -127,7 +127,7 @@ def _refine(a_lines, b_lines, theta, shift, iterations, prior=1e-3, match_deg=3.
         rot = rotation_z(theta)[:2, :2]
         residuals, jacobians = [], []
         for lb in b_lines:
-            p = lb.inliers_xy @ rot.T + shift
+            p = lb.points @ rot.T + shift
             normal_b = rot @ lb.normal
             best = None
             for la in a_lines:

@@ -23,9 +23,12 @@ from .histogram import peaks
 class Line:
     normal: np.ndarray  # (2,) unit, pointing away from the scanner
     offset: float  # normal . p for points p on the line (> 0: the scanner is inside)
-    inliers: np.ndarray  # indices into the plan points it was fitted to
-    inliers_xy: np.ndarray  # those points
+    points: np.ndarray  # (k, 2) the plan points it was fitted to
     rms: float = 0.0
+
+    @property
+    def support(self) -> int:
+        return len(self.points)
 
     @property
     def direction(self) -> np.ndarray:
@@ -86,12 +89,12 @@ def detect_lines(xy, normals2d, min_points=12, min_extent=0.3) -> list[Line]:
             if np.ptp(t) < min_extent:
                 continue
             normal, offset, rms = fit_line(xy[inl])
-            lines.append(Line(normal, offset, inl, xy[inl], rms))
+            lines.append(Line(normal, offset, xy[inl], rms))
     return _merge_duplicates(lines)
 
 
 def _merge_duplicates(lines, angle_tol_deg=6.0, offset_tol=0.05) -> list[Line]:
-    lines = sorted(lines, key=lambda line: -len(line.inliers))
+    lines = sorted(lines, key=lambda line: -line.support)
     kept: list[Line] = []
     for line in lines:
         if not any(abs(line.normal @ k.normal) > np.cos(np.radians(angle_tol_deg))
@@ -117,7 +120,7 @@ def angular_coverage(xy, gap_deg=20.0) -> Coverage:
     return Coverage(False, float(bearing[(k + 1) % len(bearing)]), float(bearing[k]))
 
 
-def footprint_from_lines(lines, xy, coverage: Coverage, bin_deg=0.5, min_support=2):
+def footprint_from_lines(lines, coverage: Coverage, bin_deg=0.5, min_support=2):
     """(corners (n, 2) CCW, line index per edge (-1: closed along the scan's extent))."""
     nbins = int(round(360 / bin_deg))
     centres = -np.pi + (np.arange(nbins) + 0.5) * np.radians(bin_deg)
@@ -125,7 +128,7 @@ def footprint_from_lines(lines, xy, coverage: Coverage, bin_deg=0.5, min_support
     best_line = np.full(nbins, -1)
     best_dist = np.zeros(nbins)
     for li, line in enumerate(lines):
-        b = _bins(xy[line.inliers], nbins)
+        b = _bins(line.points, nbins)
         support = np.bincount(b, minlength=nbins)
         facing = rays @ line.normal
         with np.errstate(divide="ignore"):
@@ -177,11 +180,11 @@ def _bins(xy, nbins):
 def _unify_collinear(sequence, lines, angle_deg=8.0, gap=0.08) -> list[int]:
     """One id for lines that are the same wall seen twice (parallel, a few cm apart)."""
     alias = list(range(len(lines)))
-    ids = sorted(set(sequence), key=lambda i: -len(lines[i].inliers))
+    ids = sorted(set(sequence), key=lambda i: -lines[i].support)
     for k, i in enumerate(ids):
         for j in ids[:k]:
             same_way = lines[i].normal @ lines[j].normal > np.cos(np.radians(angle_deg))
-            if same_way and alias[j] == j and np.median(np.abs(lines[j].distance(lines[i].inliers_xy))) < gap:
+            if same_way and alias[j] == j and np.median(np.abs(lines[j].distance(lines[i].points))) < gap:
                 alias[i] = j
                 break
     return [alias[v] for v in sequence]
@@ -299,7 +302,7 @@ def lines_from_polygon(corners, observed) -> tuple[list[Line], list[int]]:
         offset = float(normal @ a)
         if offset < 0:
             normal, offset = -normal, -offset
-        lines.append(Line(normal, offset, np.zeros(0, int), np.array([a, b])))
+        lines.append(Line(normal, offset, np.array([a, b])))  # its ends, until refitted
         edge_lines.append(k if observed[k] else -1)
     return lines, edge_lines
 
@@ -321,7 +324,7 @@ def refine_walls(corners, edge_lines, lines, xy, iterations=2):
             idx = np.flatnonzero(near & along)
             if len(idx) >= 10:
                 normal, offset, rms = fit_line(xy[idx])
-                lines[li] = Line(normal, offset, idx, xy[idx], rms)
+                lines[li] = Line(normal, offset, xy[idx], rms)
         corners = _reintersect(corners, edge_lines, lines)
     return corners, lines
 

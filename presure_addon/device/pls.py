@@ -14,7 +14,7 @@ import serial
 
 from .errors import DeviceError
 from .measurement import SCAN_REPLY, Fan, MeasurementFormatError, decode_fan
-from .port import open_port, port_failures
+from .port import PortOwner, open_port, port_failures
 from .telegram import (ACK, BAD_CHECKSUM, DEVICE_TO_HOST, NAK, REJECTED, REPLY_OFFSET, STX,
                        build_telegram, take_telegram)
 
@@ -67,7 +67,7 @@ def probe_order(start_baud: int, target_baud: int) -> list[int]:
     return list(dict.fromkeys(rates))
 
 
-class PLSClient:
+class PLSClient(PortOwner):
     """A PLS on one serial port. Use as a context manager: the port is closed on every exit."""
 
     def __init__(self, port: str, timing: Timing = Timing(), baud: int = POWER_ON_BAUD):
@@ -77,15 +77,6 @@ class PLSClient:
         self._buffer = bytearray()
         self._scan_request = SCAN_REQUESTS[0]
         self._serial = open_port(port, baud, serial.PARITY_EVEN, timing.poll_s)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    def close(self) -> None:
-        self._serial.close()
 
     # -- session ---------------------------------------------------------------------------
 

@@ -29,3 +29,16 @@ def port_failures(port: str, what: str):
         yield
     except PORT_FAILURES as err:
         raise DeviceError(port, f"serial port failed while {what} (unplugged or gone?): {err}") from None
+
+
+class PortOwner:
+    """A device client holding one open serial port in `_serial`: a context manager that closes it."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self) -> None:
+        self._serial.close()

@@ -12,7 +12,7 @@ from typing import Protocol
 import serial
 
 from .errors import DeviceError
-from .port import open_port, port_failures
+from .port import PortOwner, open_port, port_failures
 
 
 @dataclass(frozen=True)
@@ -51,7 +51,7 @@ class Servo(Protocol):
         ...
 
 
-class MaestroServo:
+class MaestroServo(PortOwner):
     """A Pololu Maestro channel driven over its command port with the compact protocol."""
 
     SET_TARGET = 0x84  # channel, target low 7 bits, target high 7 bits; target in quarter-microseconds
@@ -70,15 +70,6 @@ class MaestroServo:
         except DeviceError:
             self._serial.close()
             raise
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    def close(self) -> None:
-        self._serial.close()
 
     def move_to(self, angle_deg: float) -> None:
         target = round(self.settings.pulse.pulse_us(angle_deg) * 4)
