@@ -42,9 +42,11 @@ def distance_to_boundary(points, poly) -> np.ndarray:
 
 
 def distance_to_segment(points, a, b) -> np.ndarray:
-    ab = np.asarray(b, float) - a
-    t = np.clip(((points - a) @ ab) / max(ab @ ab, 1e-12), 0.0, 1.0)
-    return np.linalg.norm(points - (a + t[:, None] * ab), axis=1)
+    ax, ay = float(a[0]), float(a[1])
+    dx, dy = float(b[0]) - ax, float(b[1]) - ay
+    px, py = points[:, 0] - ax, points[:, 1] - ay
+    t = np.clip((px * dx + py * dy) / max(dx * dx + dy * dy, 1e-12), 0.0, 1.0)
+    return np.hypot(px - t * dx, py - t * dy)
 
 
 def clip_half_plane(poly, normal, offset) -> np.ndarray:

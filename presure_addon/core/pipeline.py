@@ -3,6 +3,11 @@
 `Pipeline` keeps the state between stages so each can be run, inspected and
 compared on its own (the Blender panel runs them one by one); each method
 runs the stages before it when they have not run yet.
+
+Noise removal and the final labels see every point. The fitting in between
+(normals, levelling, registration, surface detection, the model) sees a
+random sample of at most `model_points` clean points: a room's planes are
+fixed long before millions of points, and this keeps large scans near O(n).
 """
 from __future__ import annotations
 
@@ -10,11 +15,12 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from . import noise as noise_stage
 from .assessment import AssessmentResult, assess
 from .errors import ParameterError, PipelineError
-from .labels import label_points
+from .labels import label_points, structure_mask
 from .levelling import level
 from .model import CLUTTER, NOISE, RoomModel
 from .modelling import ModellingResult, model_room
@@ -29,6 +35,8 @@ class PipelineParams:
     clutter_method: str = "structure"
     radius: float | None = None  # ball radius rho; chosen from the scan when None
     asbuilt: tuple | None = None  # (length, width, height) in metres from a 2D as-built drawing
+    model_points: int = 150_000  # the most clean points the fitting stages use
+    seed: int = 0  # of that sample
 
 
 @dataclass
@@ -36,9 +44,10 @@ class _Half:
     """One scan after preprocessing: all its points and normals levelled (then registered)."""
 
     points: np.ndarray
-    normals: np.ndarray  # zero where the noise stage removed the point
+    normals: np.ndarray  # zero outside the sample
     floor_z: float
-    keep: np.ndarray
+    keep: np.ndarray  # clean points
+    sample: np.ndarray  # the clean points the fitting stages use
     tilt_deg: float
 
 
@@ -66,6 +75,7 @@ class Pipeline:
         self.registration: RegistrationResult | None = None
         self._registered = False
         self._stack = None  # points and normals of all halves, once registered
+        self._labels = None  # (the model they were found against, labels)
         self.surfacing: SurfacingResult | None = None
         self.modelling: ModellingResult | None = None
         self.assessment: AssessmentResult | None = None
@@ -85,16 +95,20 @@ class Pipeline:
 
     def _remove_noise(self):
         halves = []
+        rng = np.random.default_rng(self.params.seed)
+        share = self.params.model_points / max(len(self.source), 1)
         for scan in self.scans:
             keep = noise_stage.remove_noise(scan.points, method=self.params.noise_method).keep
-            clean = scan.points[keep]
-            if len(clean) < 100:
-                raise PipelineError(f"{scan.path}: only {len(clean)} points left after noise removal")
-            normals = estimate_normals(clean)
-            lev = level(clean, normals)
+            if np.count_nonzero(keep) < 100:
+                raise PipelineError(f"{scan.path}: only {np.count_nonzero(keep)} points left after noise removal")
+            sample = keep & (rng.random(len(keep)) < share) if share < 1 else keep
+            picked = scan.points[sample]
+            normals = estimate_normals(picked)
+            lev = level(picked, normals)
             all_normals = np.zeros_like(scan.points)
-            all_normals[keep] = normals @ lev.rotation.T
-            halves.append(_Half(scan.points @ lev.rotation.T, all_normals, lev.floor_z, keep, lev.tilt_deg))
+            all_normals[sample] = normals @ lev.rotation.T
+            halves.append(_Half(scan.points @ lev.rotation.T, all_normals, lev.floor_z, keep, sample,
+                                lev.tilt_deg))
         self._halves = halves
         return noise_stage.NoiseResult(np.concatenate([h.keep for h in halves]), self.params.noise_method,
                                        [h.tilt_deg for h in halves])
@@ -105,7 +119,7 @@ class Pipeline:
             return self.registration
         a, b = self._halves
         self.registration = self._timed("registration", 0.3, "Registering halves", lambda: register_halves(
-            a.points[a.keep], a.normals[a.keep], a.floor_z, b.points[b.keep], b.normals[b.keep], b.floor_z))
+            a.points[a.sample], a.normals[a.sample], a.floor_z, b.points[b.sample], b.normals[b.sample], b.floor_z))
         b.points, b.normals = self.registration.apply(b.points), self.registration.apply_normals(b.normals)
         self._registered = True
         return self.registration
@@ -126,6 +140,12 @@ class Pipeline:
         return self._stack
 
     @property
+    def sample(self) -> np.ndarray:
+        """(N,) the clean points the fitting stages use."""
+        self.remove_noise()
+        return np.concatenate([h.sample for h in self._halves])
+
+    @property
     def origins(self) -> list[np.ndarray]:
         self.register()
         origins = [np.zeros(3)]
@@ -141,23 +161,38 @@ class Pipeline:
     # -- Surfacing and reconstruction ----------------------------------------------------
     def remove_clutter(self) -> SurfacingResult:
         if self.surfacing is None:
-            keep = self.remove_noise().keep
-            pts, nrm, src = self.points, self.normals, self.source
-            result = self._timed("surfacing", 0.5, "Removing clutter", lambda: remove_clutter(
-                pts[keep], nrm[keep], self.floor_z, src[keep], self.origins, self.params.clutter_method,
-                self.params.radius))
-            structure = np.zeros(len(keep), bool)
-            structure[keep] = result.structure
-            result.structure = structure
-            self.surfacing = result
+            self.register()  # timed as its own stages
+            self.surfacing = self._timed("surfacing", 0.5, "Removing clutter", self._remove_clutter)
         return self.surfacing
+
+    def _remove_clutter(self):
+        keep, sample = self.remove_noise().keep, self.sample
+        pts, nrm, src = self.points, self.normals, self.source
+        result = remove_clutter(pts[sample], nrm[sample], self.floor_z, src[sample], self.origins,
+                                self.params.clutter_method, self.params.radius)
+        structure = np.zeros(len(keep), bool)
+        structure[sample] = result.structure
+        rest = keep & ~sample
+        if rest.any() and result.envelope is not None:
+            structure[rest] = structure_mask(label_points(pts[rest], self._ranges(rest), np.ones(rest.sum(), bool),
+                                                          result.envelope))
+        elif rest.any():  # ball fretting: a point is structure when its nearest sampled point is
+            _, nearest = cKDTree(pts[sample]).query(pts[rest], workers=-1)
+            structure[rest] = result.structure[nearest]
+        result.structure = structure
+        return result
+
+    def _ranges(self, mask=None) -> np.ndarray:
+        mask = np.ones(len(self.source), bool) if mask is None else mask
+        origins = np.array(self.origins)[self.source[mask]]
+        return np.linalg.norm(self.points[mask] - origins, axis=1)
 
     def model_room(self) -> ModellingResult:
         if self.modelling is None:
-            structure = self.remove_clutter().structure
+            fit = self.remove_clutter().structure & self.sample
             pts, nrm = self.points, self.normals
             self.modelling = self._timed("modelling", 0.75, "Modelling the room", lambda: model_room(
-                pts[structure], nrm[structure], self.floor_z, self.surfacing.envelope))
+                pts[fit], nrm[fit], self.floor_z, self.surfacing.envelope))
         return self.modelling
 
     def labels(self) -> np.ndarray:
@@ -166,8 +201,9 @@ class Pipeline:
         model = self.modelling.model if self.modelling else (self.surfacing.envelope if self.surfacing else None)
         if model is None:
             return np.where(keep, CLUTTER, NOISE).astype(np.uint8)
-        ranges = np.linalg.norm(self.points - np.array(self.origins)[self.source], axis=1)
-        return label_points(self.points, ranges, keep, model)
+        if self._labels is None or self._labels[0] is not model:
+            self._labels = (model, label_points(self.points, self._ranges(), keep, model))
+        return self._labels[1]
 
     # -- Assurance -----------------------------------------------------------------------
     def assess(self, asbuilt=None) -> AssessmentResult:

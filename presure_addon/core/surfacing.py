@@ -86,6 +86,10 @@ def ball_mesh(points, origin, radius) -> np.ndarray:
     v = np.cross(mean, u)
     denom = 1.0 + dirs @ mean
     chart = np.column_stack([dirs @ u, dirs @ v]) / np.maximum(denom, 1e-6)[:, None]
+    # A beam grid is full of co-circular points, which makes Qhull slow; a jitter of a hundredth of
+    # a beam gap removes that without changing which neighbours are joined.
+    gap = np.ptp(chart, axis=0).max() / np.sqrt(len(chart))
+    chart = chart + np.random.default_rng(0).uniform(-0.01, 0.01, chart.shape) * gap
     tris = Delaunay(chart, qhull_options="Qbb Qc Qz Q12 Qt").simplices
     a, b, c = points[tris[:, 0]], points[tris[:, 1]], points[tris[:, 2]]
     la, lb, lc = np.linalg.norm(b - c, axis=1), np.linalg.norm(a - c, axis=1), np.linalg.norm(a - b, axis=1)
@@ -96,7 +100,9 @@ def ball_mesh(points, origin, radius) -> np.ndarray:
 
 
 def remove_clutter(points, normals, floor_z, scan_index=None, origins=((0.0, 0.0, 0.0),), method="structure",
-                   radius=None, shell_share=0.02) -> SurfacingResult:
+                   radius=None, shell_share=0.02, mesh_points=60_000) -> SurfacingResult:
+    """Structure mask over `points`. The `structure` method counts eq. 5.5's triangles on a random
+    sample of at most `mesh_points` (a ratio, estimated); `ball_fretting` meshes every point."""
     pts = np.asarray(points, float)
     scan_index = np.zeros(len(pts), int) if scan_index is None else np.asarray(scan_index)
     origins = [np.asarray(o, float) for o in origins]
@@ -104,10 +110,13 @@ def remove_clutter(points, normals, floor_z, scan_index=None, origins=((0.0, 0.0
         raise ParameterError(f"unknown clutter method {method!r}; choose one of {', '.join(METHODS)}")
     if radius is not None and not 0.01 <= radius <= 5.0:
         raise ParameterError(f"ball radius must be between 0.01 and 5 m (got {radius})")
-    radius = radius or choose_radius(pts, scan_index, origins)
+    meshed = np.ones(len(pts), bool)
+    if method == "structure" and len(pts) > mesh_points:
+        meshed = np.random.default_rng(0).random(len(pts)) < mesh_points / len(pts)
+    radius = radius or choose_radius(pts[meshed], scan_index[meshed], origins)
     meshes = []
     for s, origin in enumerate(origins):
-        idx = np.flatnonzero(scan_index == s)
+        idx = np.flatnonzero((scan_index == s) & meshed)
         if len(idx) >= 3:
             meshes.append(idx[ball_mesh(pts[idx], origin, radius)])
     tris = np.vstack(meshes) if meshes else np.zeros((0, 3), int)
