@@ -212,13 +212,11 @@ def _clean_runs(sequence, bearings, lines, cyclic) -> list[int]:
         changed = False
         runs = _merge_repeats(runs, cyclic)
         n = len(runs)
+        if _bridge_one_gap(runs, cyclic):
+            changed = True
+            continue
         for k in range(n) if cyclic else range(n - 1):
             here, after = runs[k], runs[(k + 1) % n]
-            if k > 0 or cyclic:
-                if runs[k - 1][0] == after[0] and here[0] != after[0]:
-                    runs.pop(k)
-                    changed = True
-                    break
             if _parallel_apart(lines[here[0]], lines[after[0]]):
                 runs.pop(k if _run_length(here, lines) < _run_length(after, lines) else (k + 1) % n)
                 changed = True
@@ -231,6 +229,24 @@ def _clean_runs(sequence, bearings, lines, cyclic) -> list[int]:
     # Bearing between each run and the next: where a hidden step between parallel walls lies.
     edges = [_mid_bearing(r[2], runs[(k + 1) % len(runs)][1]) for k, r in enumerate(runs)]
     return [r[0] for r in runs], edges
+
+
+def _bridge_one_gap(runs, cyclic) -> bool:
+    """Runs between two runs of one line become that line: a wall seen from inside a room is one
+    stretch of bearings (less than a half turn), so whatever broke it stood before it or was seen
+    through it. Changes `runs` in place; True when it bridged something."""
+    n = len(runs)
+    for i in range(n):
+        for gap in range(2, n if cyclic else n - i):
+            j = (i + gap) % n
+            if runs[j][0] != runs[i][0]:
+                continue
+            if np.mod(runs[j][2] - runs[i][1], 2 * np.pi) < np.pi:
+                for k in range(1, gap):
+                    runs[(i + k) % n][0] = runs[i][0]
+                return True
+            break
+    return False
 
 
 def _merge_repeats(runs, cyclic):
@@ -262,9 +278,11 @@ def _parallel_apart(a: Line, b: Line, angle_deg=12.0) -> bool:
 
 
 def _run_length(run, lines) -> float:
-    """Length of the stretch of its line a run's bearings cover."""
+    """Length of its line seen within a run's bearings (a line seen at a grazing angle is short)."""
     line = lines[run[0]]
-    return float(np.linalg.norm(_on_ray(line, run[2]) - _on_ray(line, run[1])))
+    bearing = np.arctan2(line.points[:, 1], line.points[:, 0])
+    inside = np.mod(bearing - run[1], 2 * np.pi) <= np.mod(run[2] - run[1], 2 * np.pi) + 1e-9
+    return float(np.ptp(line.points[inside] @ line.direction)) if inside.sum() > 1 else 0.0
 
 
 def _scan_extent_point(line: Line, coverage: Coverage, at_start: bool) -> np.ndarray:
