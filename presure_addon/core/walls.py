@@ -120,21 +120,23 @@ def angular_coverage(xy, gap_deg=20.0) -> Coverage:
     return Coverage(False, float(bearing[(k + 1) % len(bearing)]), float(bearing[k]))
 
 
-def footprint_from_lines(lines, coverage: Coverage, bin_deg=0.5, min_support=2):
-    """(corners (n, 2) CCW, line index per edge (-1: closed along the scan's extent))."""
+def footprint_from_lines(lines, coverage: Coverage, bin_deg=0.5, min_support=2, min_share=0.35):
+    """(corners (n, 2) CCW, line index per edge (-1: closed along the scan's extent)).
+
+    A bearing takes the farthest line among those with at least `min_share` of
+    the best-supported line's points on it: a wall glimpsed through a doorway
+    or a window above a real wall has far fewer.
+    """
     nbins = int(round(360 / bin_deg))
     centres = -np.pi + (np.arange(nbins) + 0.5) * np.radians(bin_deg)
     rays = np.column_stack([np.cos(centres), np.sin(centres)])
-    best_line = np.full(nbins, -1)
-    best_dist = np.zeros(nbins)
-    for li, line in enumerate(lines):
-        b = _bins(line.points, nbins)
-        support = np.bincount(b, minlength=nbins)
-        facing = rays @ line.normal
-        with np.errstate(divide="ignore"):
-            dist = np.where(facing > 0.05, line.offset / facing, np.inf)
-        better = (support >= min_support) & np.isfinite(dist) & (dist > best_dist)
-        best_line[better], best_dist[better] = li, dist[better]
+    supports = np.array([np.bincount(_bins(line.points, nbins), minlength=nbins) for line in lines])
+    with np.errstate(divide="ignore"):
+        facing = np.array([rays @ line.normal for line in lines])
+        dist = np.where(facing > 0.05, np.array([line.offset for line in lines])[:, None] / facing, np.inf)
+    enough = (supports >= min_support) & (supports >= min_share * supports.max(axis=0)) & np.isfinite(dist)
+    ranked = np.where(enough, dist, -1.0)
+    best_line = np.where(enough.any(axis=0), ranked.argmax(axis=0), -1)
     order = np.arange(nbins)
     if not coverage.full:
         first = _bins(np.array([[np.cos(coverage.start), np.sin(coverage.start)]]), nbins)[0]
