@@ -1,0 +1,157 @@
+"""2D as-built plan as SVG (thesis Fig. 7.1a, 7.3): the footprint to scale, dimensioned.
+
+Drawn in millimetres of paper at a standard scale (1:`scale`), plan x to the
+right and plan y up, so the drawing reads like the top view of SCAN_A's
+levelled frame. Each wall carries its length, the title block the room's
+length, width, height, floor area and volume; columns are hatched, lower
+ceiling levels dashed, and the station (scanner origin) is marked with an
+arrow along the scan's +x direction (the frame has no north).
+
+The footprint polygon has id "footprint" and data-scale; each wall label has
+class "wall-length" and data-wall = its index, so tools can read the plan back.
+"""
+from __future__ import annotations
+
+from xml.sax.saxutils import escape
+
+import numpy as np
+
+from ..core.model import RoomModel
+
+STANDARD_SCALES = (20, 25, 50, 100, 200, 500)
+DRAWING_MM = (250.0, 160.0)  # the area the footprint must fit (A4 landscape less margins)
+MARGIN_MM = 25.0
+TITLE_MM = 32.0  # height of the title block under the drawing
+
+
+def choose_scale(model: RoomModel) -> int:
+    """The largest standard scale (smallest 1:n) at which the footprint fits DRAWING_MM."""
+    span = np.ptp(model.footprint, axis=0) * 1000.0
+    return next((s for s in STANDARD_SCALES if span[0] / s <= DRAWING_MM[0] and span[1] / s <= DRAWING_MM[1]),
+                STANDARD_SCALES[-1])
+
+
+def plan_svg(model: RoomModel, name: str, scale: int | None = None) -> str:
+    """The plan of `model` as an SVG document (text)."""
+    return _Plan(model, name, scale or choose_scale(model)).svg()
+
+
+def write_plan(model: RoomModel, path, name: str, scale: int | None = None) -> None:
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(plan_svg(model, name, scale))
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.2f}"
+
+
+class _Plan:
+    def __init__(self, model, name, scale):
+        self.model, self.name, self.scale = model, name, scale
+        self.mm_per_m = 1000.0 / scale
+        self.low = model.footprint.min(axis=0)
+        span = np.ptp(model.footprint, axis=0) * self.mm_per_m
+        self.width = max(span[0], 120.0) + 2 * MARGIN_MM
+        self.drawing_height = span[1] + 2 * MARGIN_MM
+        self.top = model.footprint[:, 1].max()
+        self.elements: list[str] = []
+
+    def paper(self, xy) -> np.ndarray:
+        """Plan metres -> paper millimetres (SVG y grows downwards)."""
+        xy = np.atleast_2d(np.asarray(xy, float))
+        return np.column_stack([MARGIN_MM + (xy[:, 0] - self.low[0]) * self.mm_per_m,
+                                MARGIN_MM + (self.top - xy[:, 1]) * self.mm_per_m])
+
+    def points_attr(self, polygon) -> str:
+        return " ".join(f"{_fmt(x)},{_fmt(y)}" for x, y in self.paper(polygon))
+
+    def text(self, xy, label, size=3.5, anchor="middle", angle=0.0, **attrs):
+        x, y = xy
+        extra = "".join(f' {k.replace("_", "-")}="{escape(str(v))}"' for k, v in attrs.items())
+        rotate = f' transform="rotate({_fmt(angle)} {_fmt(x)} {_fmt(y)})"' if angle else ""
+        self.elements.append(f'<text x="{_fmt(x)}" y="{_fmt(y)}" font-size="{size}" text-anchor="{anchor}"'
+                             f'{rotate}{extra}>{escape(label)}</text>')
+
+    def svg(self) -> str:
+        self.ceiling_levels()
+        self.elements.append(f'<polygon id="footprint" data-scale="{self.scale}" points="'
+                             f'{self.points_attr(self.model.footprint)}" fill="#f4f1ea" stroke="#000" '
+                             f'stroke-width="0.7"/>')
+        self.columns()
+        self.wall_lengths()
+        self.station_arrow()
+        self.scale_bar()
+        self.title_block()
+        height = self.drawing_height + TITLE_MM
+        head = (f'<svg xmlns="http://www.w3.org/2000/svg" width="{_fmt(self.width)}mm" height="{_fmt(height)}mm" '
+                f'viewBox="0 0 {_fmt(self.width)} {_fmt(height)}" font-family="sans-serif">')
+        defs = ('<defs><pattern id="hatch" width="2" height="2" patternUnits="userSpaceOnUse" '
+                'patternTransform="rotate(45)"><line x1="0" y1="0" x2="0" y2="2" stroke="#000" '
+                'stroke-width="0.3"/></pattern></defs>')
+        return "\n".join([head, f"<title>{escape(self.name)} as-built plan 1:{self.scale}</title>", defs,
+                          *self.elements, "</svg>"]) + "\n"
+
+    def ceiling_levels(self):
+        """Lower ceiling levels (soffits) as dashed outlines with their height."""
+        top = self.model.height
+        for c in self.model.ceilings:
+            if c.height < top - 1e-6:
+                self.elements.append(f'<polygon class="ceiling-level" points="{self.points_attr(c.polygon)}" '
+                                     f'fill="none" stroke="#555" stroke-width="0.35" stroke-dasharray="2 1"/>')
+                self.text(self.paper(np.asarray(c.polygon).mean(axis=0))[0], f"ceiling {c.height:.2f} m", 2.8,
+                          fill="#555")
+
+    def columns(self):
+        for k, col in enumerate(self.model.columns):
+            self.elements.append(f'<polygon class="column" data-column="{k}" points="{self.points_attr(col.polygon)}" '
+                                 f'fill="url(#hatch)" stroke="#000" stroke-width="0.5"/>')
+
+    def wall_lengths(self):
+        """Each wall's length outside it, along it, reading left to right."""
+        for k, wall in enumerate(self.model.walls):
+            i, j = wall.corners
+            p, q = self.paper(self.model.footprint[[i, j]])
+            d = (q - p) / np.linalg.norm(q - p)
+            outward = np.array([d[1], -d[0]])  # right of a CCW edge on paper (y flipped) is outside
+            angle = np.degrees(np.arctan2(d[1], d[0]))
+            if angle > 90 or angle <= -90:  # keep text upright
+                angle -= 180 if angle > 0 else -180
+            spot = (p + q) / 2 + outward * 4.0 + np.array([0, 1.2])
+            kind = "" if wall.observed else " (open side)"
+            self.text(spot, f"{self.model.wall_length(k):.2f} m{kind}", 3.5, angle=angle,
+                      **{"class": "wall-length", "data_wall": k})
+
+    def station_arrow(self):
+        """The scanner station and the scan's +x direction, the plan's only fixed bearing."""
+        (x, y), = self.paper([0.0, 0.0])
+        self.elements.append(f'<circle class="station" cx="{_fmt(x)}" cy="{_fmt(y)}" r="1.2" fill="#c00"/>')
+        self.elements.append(f'<path class="scan-direction" d="M {_fmt(x)} {_fmt(y)} h 12 m -3 -2 l 3 2 l -3 2" '
+                             f'fill="none" stroke="#c00" stroke-width="0.5"/>')
+        self.text((x + 14, y + 1.2), "scan +x", 2.8, anchor="start", fill="#c00")
+
+    def scale_bar(self):
+        """A bar of whole metres near 40 mm long, in alternating 1-unit segments."""
+        metres = max(1, int(round(40.0 / self.mm_per_m)))
+        step = 1 if metres <= 5 else (5 if metres <= 25 else 10)
+        metres = max(step, metres // step * step)
+        x0, y0 = MARGIN_MM, self.drawing_height + 6.0
+        for k in range(metres // step):
+            fill = "#000" if k % 2 == 0 else "#fff"
+            self.elements.append(f'<rect class="scale-bar" x="{_fmt(x0 + k * step * self.mm_per_m)}" y="{_fmt(y0)}" '
+                                 f'width="{_fmt(step * self.mm_per_m)}" height="1.5" fill="{fill}" stroke="#000" '
+                                 f'stroke-width="0.2"/>')
+        self.text((x0, y0 + 5), "0", 2.8)
+        self.text((x0 + metres * self.mm_per_m, y0 + 5), f"{metres} m", 2.8, **{"class": "scale-bar-length"})
+
+    def title_block(self):
+        m = self.model
+        length, width = m.length_width
+        x, y = MARGIN_MM, self.drawing_height + 17.0
+        self.text((x, y), f"{self.name} — as-built plan, scale 1:{self.scale}", 4.2, anchor="start",
+                  **{"class": "title"})
+        self.text((x, y + 6), f"length {length:.2f} m, width {width:.2f} m, height {m.height:.2f} m, "
+                  f"floor area {m.floor_area:.2f} m², volume {m.volume:.2f} m³", 3.2, anchor="start",
+                  **{"class": "dimensions"})
+        if m.partial:
+            self.text((x, y + 11), "partial scan: the open side is closed along the scan's extent", 2.8,
+                      anchor="start")
