@@ -82,7 +82,7 @@ def detect_lines(xy, normals2d, min_points=12, min_extent=0.3) -> list[Line]:
                 continue
             normal, offset, _ = fit_line(xy[near])
             inl = np.flatnonzero(np.abs(xy @ normal - offset) < tol)
-            inl = inl[np.abs(((angle[inl] - np.degrees(np.arctan2(normal[1], normal[0]))) + 90) % 180 - 90) < 20]
+            inl = inl[np.abs(((angle[inl] - np.degrees(np.arctan2(normal[1], normal[0]))) + 90) % 180 - 90) < 10]
             if len(inl) < min_points:
                 continue
             t = xy[inl] @ np.array([-normal[1], normal[0]])
