@@ -100,6 +100,9 @@ def main(argv=None, prog=None) -> int:
     except KeyboardInterrupt:
         print("presure: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into a reader that stopped (e.g. head)
+        sys.stderr.close()
+        return 0
     except Exception as err:  # a bug, not bad input: still one line unless debugging
         if os.environ.get("PRESURE_DEBUG"):
             raise

@@ -46,12 +46,14 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
     if top - bottom < 0.3:
         bottom = floor_z + 0.3
     band = vertical & (z > bottom) & (z < top)
-    far = np.linalg.norm(xy, axis=1) > 0.5
-    coverage = angular_coverage(xy[far])
     if envelope is not None:
         lines, edge_lines = lines_from_polygon(envelope.footprint, [w.observed for w in envelope.walls])
         corners = envelope.footprint.copy()
+        partial = envelope.partial  # clutter removal leaves gaps in bearing; the scan's coverage is the envelope's
     else:
+        far = np.linalg.norm(xy, axis=1) > 0.5
+        coverage = angular_coverage(xy[far])
+        partial = not coverage.full
         lines = detect_lines(xy[band], facing[band])
         corners, edge_lines = _footprint(lines, xy, coverage)
     if corners is None or not _plausible(corners, xy):
@@ -61,7 +63,7 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
     horizontal_above = horizontal & (z > floor_z + 1.8) & g2.point_in_polygon(xy, corners)
     levels = detect_levels(z[horizontal_above], floor_z) or levels
     ceilings = ceiling_regions(corners, levels, xy[horizontal_above], z[horizontal_above] - floor_z)
-    model = RoomModel(corners, floor_z, ceilings, partial=not coverage.full)
+    model = RoomModel(corners, floor_z, ceilings, partial=partial)
     model.columns = detect_columns(xy, z, vertical, corners, floor_z, floor_z + min(levels) - 0.05,
                                    model.ceiling_heights, facing)
     model.walls = _walls(corners, edge_lines, xy[fit])
@@ -70,7 +72,7 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
         "corners": len(corners),
         "ceiling_levels": [round(h, 4) for h in levels],
         "columns": len(model.columns),
-        "coverage": "full" if coverage.full else "partial",
+        "coverage": "partial" if partial else "full",
         "walls_from": "surfacing envelope" if envelope is not None else "detection",
     }
     return ModellingResult(model, figures)

@@ -233,17 +233,18 @@ def _clean_runs(sequence, bearings, lines, cyclic) -> list[int]:
     return [r[0] for r in runs], edges
 
 
-def _bridge_one_gap(runs, cyclic) -> bool:
+def _bridge_one_gap(runs, cyclic, widest=np.radians(75)) -> bool:
     """Runs between two runs of one line become that line: a wall seen from inside a room is one
-    stretch of bearings (less than a half turn), so whatever broke it stood before it or was seen
-    through it. Changes `runs` in place; True when it bridged something."""
+    stretch of bearings, so whatever broke it stood before it or was seen through it. Only gaps up
+    to `widest` are bridged (a near door, window or pillar): a line met again much later is another
+    surface that happens to lie on it. Changes `runs` in place; True when it bridged something."""
     n = len(runs)
     for i in range(n):
         for gap in range(2, n if cyclic else n - i):
             j = (i + gap) % n
             if runs[j][0] != runs[i][0]:
                 continue
-            if np.mod(runs[j][2] - runs[i][1], 2 * np.pi) < np.pi:
+            if np.mod(runs[j][1] - runs[i][2], 2 * np.pi) <= widest:
                 for k in range(1, gap):
                     runs[(i + k) % n][0] = runs[i][0]
                 return True
