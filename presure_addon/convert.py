@@ -6,6 +6,7 @@ or partial file behind.
 """
 from __future__ import annotations
 
+import importlib
 import json
 import os
 from dataclasses import dataclass
@@ -36,11 +37,60 @@ def _write_blend(result: PipelineResult, path: Path, name: str) -> None:
     write_blend(result, path, name)
 
 
-# format -> (file suffix, writer)
+def _blender_module(fmt, module):
+    """presure_addon.blender.`module`, imported only when a Blender format is asked for."""
+    try:
+        return importlib.import_module(f".blender.{module}", __package__)
+    except ImportError as err:
+        raise ParameterError(f"--formats {fmt} needs Blender or the bpy module ({err})") from None
+
+
+def _write_glb(result: PipelineResult, path: Path, name: str) -> None:
+    blend_writer, export_gltf = _blender_module("glb", "blend_writer"), _blender_module("glb", "export_gltf")
+    import bpy
+    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+    export_gltf.export_room_gltf(blend_writer.build_room(result, name, bpy.context.scene), path)
+
+
+def _render_writer(view):
+    def write(result: PipelineResult, path: Path, name: str) -> None:
+        render, linked_model = _blender_module("png", "render"), _blender_module("png", "linked_model")
+        rooms = _blender_module("png", "room")
+        import bpy
+        bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+        room = rooms.new_room(name, bpy.context.scene.collection)
+        linked_model.build_model(room, result.model)
+        render.render_room(room, path, view)
+    return write
+
+
+def _write_ifc(result: PipelineResult, path: Path, name: str) -> None:
+    from .export.ifc import write_ifc
+    write_ifc(result.model, path, name, result.report)
+
+
+def _write_plan(result: PipelineResult, path: Path, name: str) -> None:
+    from .export.plan import write_plan
+    write_plan(result.model, path, name)
+
+
+def _write_html(result: PipelineResult, path: Path, name: str) -> None:
+    from .export.report_html import write_report_html
+    write_report_html(result.report, path, name)
+
+
+# format -> (file suffix, writer). One file per format: "png" is the cutaway
+# render, "interior" the interior one.
 WRITERS = {
     "json": (".report.json", _write_json),
     "labels": (".labels.txt", _write_labels),
     "blend": (".blend", _write_blend),
+    "glb": (".glb", _write_glb),
+    "ifc": (".ifc", _write_ifc),
+    "svg": (".plan.svg", _write_plan),
+    "png": (".cutaway.png", _render_writer("cutaway")),
+    "interior": (".interior.png", _render_writer("interior")),
+    "html": (".report.html", _write_html),
 }
 
 

@@ -2,8 +2,11 @@
 import bpy
 
 from . import menus, ops, panel, props
+from . import capture  # the Capture panel, its operator and settings (Scene.presure_capture)
+from . import export_menus  # File > Export: room glTF, IFC, plan
 
-ALL_CLASSES = props.CLASSES + ops.CLASSES + panel.CLASSES + menus.CLASSES
+ALL_CLASSES = props.CLASSES + ops.CLASSES + panel.CLASSES + menus.CLASSES + capture.CLASSES
+ALL_CLASSES += export_menus.CLASSES
 _registered = False
 
 
@@ -15,6 +18,7 @@ def register():
         bpy.utils.register_class(cls)
     props.register_properties()
     menus.register_menus()
+    export_menus.register_menus()
     _registered = True
 
 
@@ -22,6 +26,7 @@ def unregister():
     global _registered
     if not _registered:
         return
+    export_menus.unregister_menus()
     menus.unregister_menus()
     props.unregister_properties()
     for cls in reversed(ALL_CLASSES):

@@ -19,6 +19,10 @@ from .ops import _JobOperator
 from .panel import _panel
 from .props import active_room
 
+# Blender 4.5+ warns about a "//" default unless the property says it supports blend-relative paths;
+# older versions have no such option (the RNA flag exists exactly when the option does).
+BLEND_RELATIVE = ({"PATH_SUPPORTS_BLEND_RELATIVE"}
+                  if "is_path_supports_blend_relative" in bpy.types.Property.bl_rna.properties else set())
 SERVO_NAMES = {"maestro": ("Pololu Maestro", "Pololu Maestro over its USB command port (compact protocol)")}
 
 
@@ -58,8 +62,16 @@ class PRESURE_PG_capture(bpy.types.PropertyGroup):
                               description="The platform was turned by about 180° by hand since the first half")
     add_to_room: BoolProperty(name="Add to Active Room",
                               description="Import the sweep as scan B of the active room instead of a new room")
-    output: StringProperty(name="Output", subtype="FILE_PATH", default="//capture_a.txt",
+    output: StringProperty(name="Output", subtype="FILE_PATH", default="//capture_a.txt", options=BLEND_RELATIVE,
                            description="The scan file to write; the raw polar log goes beside it (.polar)")
+
+    @classmethod
+    def register(cls):  # called by register_class: the addon needs no separate hook
+        bpy.types.Scene.presure_capture = PointerProperty(type=cls)
+
+    @classmethod
+    def unregister(cls):
+        del bpy.types.Scene.presure_capture
 
     def sweep_settings(self, timing=None):
         """The device layer's SweepSettings (PresureError for a value that cannot work)."""
@@ -169,8 +181,10 @@ def draw_capture(layout, context):
     layout.prop(settings, "second_half")
     layout.prop(settings, "add_to_room")
     layout.prop(settings, "output")
-    layout.operator(PRESURE_OT_capture.bl_idname, icon="REC",
-                    text="Capturing… (Esc to cancel)" if PRESURE_OT_capture.running else None)
+    if PRESURE_OT_capture.running:
+        layout.label(text="Capturing… (Esc to cancel)", icon="REC")
+    else:
+        layout.operator(PRESURE_OT_capture.bl_idname, icon="REC")
 
 
 PRESURE_PT_capture = _panel("PRESURE_PT_capture", "Capture", draw_capture)
@@ -178,10 +192,3 @@ PRESURE_PT_capture.bl_order = -1  # first of the sub-panels: capturing comes bef
 
 CLASSES = (PRESURE_PG_capture, PRESURE_OT_capture, PRESURE_PT_capture)
 
-
-def register_properties():
-    bpy.types.Scene.presure_capture = PointerProperty(type=PRESURE_PG_capture)
-
-
-def unregister_properties():
-    del bpy.types.Scene.presure_capture

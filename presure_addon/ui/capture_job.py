@@ -64,8 +64,8 @@ def sweep_settings(*, port, servo_port, output, baud=AUTO_BAUD, servo_kind="maes
         pan.angles()
     except ValueError as err:
         raise PresureError(str(err)) from None
-    servo = ServoSettings(servo_kind, servo_port, int(servo_channel), PulseMap(float(pulse_min_us), float(pulse_max_us)),
-                          float(settle_s), float(slew_deg_per_s))
+    pulse = PulseMap(float(pulse_min_us), float(pulse_max_us))
+    servo = ServoSettings(servo_kind, servo_port, int(servo_channel), pulse, float(settle_s), float(slew_deg_per_s))
     rate = FASTEST_RS232_BAUD if str(baud) == AUTO_BAUD else int(baud)
     return SweepSettings(port=port, servo=servo, output=Path(output), baud=rate, pan=pan,
                          second_half=bool(second_half), timing=timing or Timing())

@@ -1,0 +1,98 @@
+"""NAME.report.html: the assessment of one conversion as a short page a person reads.
+
+Built from the same report dict as NAME.report.json (noise %, clutter %,
+accuracy per dimension, registration, stage times, the room's dimensions) with
+the as-built plan SVG embedded inline, so the page stands alone. The renders
+(NAME.cutaway.png, NAME.interior.png, with their own colour legend) are linked
+by name and show only when they were exported beside it.
+"""
+from __future__ import annotations
+
+from html import escape
+
+from ..core.model import RoomModel
+from .plan import plan_svg
+
+STYLE = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;color:#222}"
+         "table{border-collapse:collapse;margin:.5em 0 1.5em}td,th{border:1px solid #bbb;padding:.25em .6em;"
+         "text-align:left}td.n{text-align:right}figure{display:inline-block;margin:0 1em 1em 0}"
+         "svg{max-width:100%;height:auto}")
+
+
+def report_html(report: dict, name: str) -> str:
+    model = RoomModel.from_dict(report["room"])
+    sections = [f"<h1>{escape(name)}: PreSuRe assessment</h1>", _scans(report), _room(model),
+                _quality(report), _registration(report), _timings(report),
+                "<h2>As-built plan</h2>", plan_svg(model, name), _renders(name)]
+    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"/>"
+            f"<title>{escape(name)} PreSuRe report</title><style>{STYLE}</style></head><body>\n"
+            + "\n".join(s for s in sections if s) + "\n</body></html>\n")
+
+
+def write_report_html(report: dict, path, name: str) -> None:
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(report_html(report, name))
+
+
+def _table(rows, head=None) -> str:
+    def cell(v):
+        numeric = isinstance(v, (int, float)) and not isinstance(v, bool)
+        return f'<td class="n">{v:g}</td>' if numeric else f"<td>{escape(str(v))}</td>"
+    header = "<tr>" + "".join(f"<th>{escape(h)}</th>" for h in head) + "</tr>" if head else ""
+    body = "".join("<tr>" + "".join(cell(v) for v in row) + "</tr>" for row in rows)
+    return f"<table>{header}{body}</table>"
+
+
+def _scans(report) -> str:
+    points = report.get("points", {})
+    rows = [(scan, n) for scan, n in zip(report.get("scans", []), points.get("per_scan", []))]
+    return "<h2>Scans</h2>" + _table(rows + [("raw points", points.get("raw", 0)),
+                                             ("clean points", points.get("clean", 0))], ("scan", "points"))
+
+
+def _room(model: RoomModel) -> str:
+    length, width = model.length_width
+    rows = [("length", round(length, 3), "m"), ("width", round(width, 3), "m"), ("height", round(model.height, 3), "m"),
+            ("floor area (net of columns)", round(model.floor_area, 3), "m²"),
+            ("volume", round(model.volume, 3), "m³"), ("ceiling levels", len(model.ceilings), ""),
+            ("columns", len(model.columns), "")]
+    rows += [(f"wall {k + 1}" + ("" if w.observed else " (open side)"), round(model.wall_length(k), 3), "m")
+             for k, w in enumerate(model.walls)]
+    note = "<p>Partial scan: the open side is closed along the scan's extent.</p>" if model.partial else ""
+    return "<h2>Room</h2>" + note + _table(rows, ("dimension", "value", "unit"))
+
+
+def _quality(report) -> str:
+    rows = [("noise", report.get("noise_percent"), "%"),
+            ("clutter (mesh, eq. 5.5)", report.get("clutter_percent"), "%"),
+            ("clutter (points)", report.get("clutter_percent_points"), "%")]
+    assessment = report.get("assessment")
+    text = "<h2>Assessment</h2>" + _table([r for r in rows if r[1] is not None], ("figure", "value", "unit"))
+    if not assessment:
+        return text + "<p>No as-built dimensions given (convert --asbuilt L W H), so no accuracy.</p>"
+    per = assessment.get("accuracy_per_dimension", {})
+    rows = [(dim, assessment["model"].get(dim), assessment["asbuilt"].get(dim), acc) for dim, acc in per.items()]
+    rows.append(("mean", "", "", assessment.get("accuracy_percent")))
+    return text + _table(rows, ("dimension", "model (m)", "as-built (m)", "accuracy (%)"))
+
+
+def _registration(report) -> str:
+    reg = report.get("registration")
+    if not reg:
+        return "<h2>Registration</h2><p>One scan: nothing to register.</p>"
+    return "<h2>Registration</h2>" + _table([(k, ", ".join(map(str, v)) if isinstance(v, list) else v)
+                                             for k, v in reg.items()], ("figure", "value"))
+
+
+def _timings(report) -> str:
+    return "<h2>Stage times</h2>" + _table(list(report.get("timings_s", {}).items()), ("stage", "seconds"))
+
+
+def _renders(name) -> str:
+    figures = []
+    views = (("cutaway", "png", "Cutaway, ceiling hidden"), ("interior", "interior", "Interior view"))
+    for view, fmt, caption in views:
+        src = escape(f"{name}.{view}.png")
+        figures.append(f'<figure><object data="{src}" type="image/png" width="480">({src} not exported: '
+                       f"convert --formats {fmt})</object><figcaption>{caption}</figcaption></figure>")
+    return "<h2>Renders</h2>" + "".join(figures)

@@ -1,0 +1,151 @@
+"""File > Export entries for the active room: glTF 2.0 (.glb), IFC4 (.ifc) and the as-built plan (.svg).
+
+Each exports the model as it is now, corner and height edits included: glTF
+through Blender's exporter with the hooks applied, IFC and SVG from a RoomModel
+read back from the scene. Every file is written to a temporary name beside the
+target and renamed only when complete, so a failed export leaves no half file
+and never touches any file but the one chosen.
+"""
+import os
+from pathlib import Path
+
+import bpy
+import numpy as np
+from bpy.props import BoolProperty, StringProperty
+from bpy_extras.io_utils import ExportHelper
+
+from ..blender import measure, stages
+from ..blender import room as rooms
+from ..blender.export_gltf import export_room_gltf
+from ..core import geometry2d as g2
+from ..core.errors import PresureError
+from ..core.model import Ceiling, Column, RoomModel, Wall
+from ..export.ifc import write_ifc
+from ..export.plan import write_plan
+from .props import active_room
+
+
+def scene_model(room, depsgraph) -> RoomModel:
+    """The room's model as it stands in the scene (hooks and drivers evaluated), in room space."""
+    to_room = room.matrix_world.inverted()
+
+    def plan_polygon(obj):  # first face: the floor n-gon, a ceiling's underside, a column's bottom cap
+        evaluated = obj.evaluated_get(depsgraph)
+        local = to_room @ evaluated.matrix_world
+        face = evaluated.data.polygons[0]
+        return g2.ensure_ccw(np.array([(local @ evaluated.data.vertices[v].co)[:2] for v in face.vertices]))
+
+    corners = sorted(rooms.parts(room, "presure_corner"), key=lambda c: c["presure_corner"])
+    footprint = np.array([(to_room @ c.matrix_world.translation)[:2] for c in corners])
+    heights = rooms.level_heights(room)
+    parts = {label: [o for o in rooms.parts(room, "presure_label") if o["presure_label"] == label]
+             for label in ("ceiling", "wall", "column")}
+    ceilings = [Ceiling(float(heights[c["presure_level"]]), plan_polygon(c), int(c.get("point_count", 0)))
+                for c in parts["ceiling"]]
+    walls = [Wall(tuple(w["corners"]), int(w.get("point_count", 0)), bool(w.get("observed", True)))
+             for w in sorted(parts["wall"], key=lambda w: w["presure_wall"])]
+    columns = [Column(plan_polygon(c), int(c.get("point_count", 0)))
+               for c in sorted(parts["column"], key=lambda c: c["presure_column"])]
+    if not ceilings or len(footprint) < 3:
+        raise PresureError(f"{room.name}: no model to export (run Model Room first)")
+    partial = any(not w.observed for w in walls)
+    return RoomModel(footprint, float(room["floor_z"]), ceilings, walls, columns, partial)
+
+
+def scene_report(room) -> dict:
+    """The figures the stages stored on the room, shaped like NAME.report.json's."""
+    noise, surfacing = stages.stored_figures(room, "noise"), stages.stored_figures(room, "surfacing")
+    return {"noise_percent": noise.get("noise_percent"), "clutter_percent": surfacing.get("clutter_percent_mesh"),
+            "registration": stages.stored_figures(room, "registration"),
+            "assessment": stages.stored_figures(room, "assessment")}
+
+
+def facility_data(room) -> dict:
+    return {key: room.get(key, default) for key, default in rooms.FACILITY_DEFAULTS.items()}
+
+
+def staged(path, write):
+    """write(temporary path), then rename it to `path`; on failure remove the temporary file."""
+    path = Path(path)
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
+    try:
+        write(partial)
+        os.replace(partial, path)
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise
+
+
+class _ExportRoom(ExportHelper):
+    bl_options = {"REGISTER"}
+
+    @classmethod
+    def poll(cls, context):
+        room = active_room(context)
+        return room is not None and bool(rooms.parts(room, "presure_label"))
+
+    def execute(self, context):
+        room = active_room(context)
+        try:
+            self.export(context, room, Path(self.filepath))
+        except (PresureError, OSError, RuntimeError) as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"{room.name} exported to {self.filepath}")
+        return {"FINISHED"}
+
+
+class PRESURE_OT_export_gltf(_ExportRoom, bpy.types.Operator):
+    """Export the active room's labelled surfaces (extras: label, area, plane; room data) as glTF 2.0"""
+
+    bl_idname, bl_label = "presure.export_gltf", "Export Room glTF"
+    filename_ext = ".glb"
+    filter_glob: StringProperty(default="*.glb", options={"HIDDEN"})
+    with_points: BoolProperty(name="Clean Points", default=True,
+                              description="Also export the room's non-noise scan points as one POINTS primitive")
+
+    def export(self, context, room, path):
+        measure.update_properties(room, context.evaluated_depsgraph_get())  # extras carry the edited sizes
+        export_room_gltf(room, path, with_points=self.with_points)  # stages and renames itself
+
+
+class PRESURE_OT_export_ifc(_ExportRoom, bpy.types.Operator):
+    """Export the active room as IFC4: space with quantities, walls, floor slab, ceilings, columns"""
+
+    bl_idname, bl_label = "presure.export_ifc", "Export Room IFC"
+    filename_ext = ".ifc"
+    filter_glob: StringProperty(default="*.ifc", options={"HIDDEN"})
+
+    def export(self, context, room, path):
+        model = scene_model(room, context.evaluated_depsgraph_get())
+        staged(path, lambda temp: write_ifc(model, temp, room.name, scene_report(room), facility_data(room)))
+
+
+class PRESURE_OT_export_plan(_ExportRoom, bpy.types.Operator):
+    """Export the active room's as-built plan (SVG): footprint to scale, wall lengths, area, height"""
+
+    bl_idname, bl_label = "presure.export_plan", "Export Room Plan"
+    filename_ext = ".svg"
+    filter_glob: StringProperty(default="*.svg", options={"HIDDEN"})
+
+    def export(self, context, room, path):
+        model = scene_model(room, context.evaluated_depsgraph_get())
+        staged(path, lambda temp: write_plan(model, temp, room.name))
+
+
+def export_menu(self, context):
+    for op, text in ((PRESURE_OT_export_gltf, "PreSuRe Room glTF (.glb)"),
+                     (PRESURE_OT_export_ifc, "PreSuRe Room IFC (.ifc)"),
+                     (PRESURE_OT_export_plan, "PreSuRe Room Plan (.svg)")):
+        self.layout.operator(op.bl_idname, text=text)
+
+
+CLASSES = (PRESURE_OT_export_gltf, PRESURE_OT_export_ifc, PRESURE_OT_export_plan)
+
+
+def register_menus():
+    bpy.types.TOPBAR_MT_file_export.append(export_menu)
+
+
+def unregister_menus():
+    bpy.types.TOPBAR_MT_file_export.remove(export_menu)

@@ -1,0 +1,262 @@
+"""glTF, renders, the File > Export operators and every format from the CLI, read back
+independently: a small GLB parser (header, JSON and BIN chunks, accessors through
+numpy), a small PNG decoder (zlib), ifcopenshell, xml.etree. Real bpy, no mocks."""
+import json
+import struct
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+import zlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from blender_fixtures import SAMPLES, bpy, box_model, layered_model  # noqa: F401  (fixtures below)
+from blender_fixtures import addon, fresh_file  # noqa: F401
+from presure_addon.blender import linked_model
+from presure_addon.blender import room as rooms
+from presure_addon.blender.blend_writer import build_room
+from presure_addon.blender.export_gltf import export_room_gltf
+from presure_addon.blender.render import render_room
+from presure_addon.core.io import read_scan
+from presure_addon.core.model import NOISE
+from presure_addon.core.pipeline import Pipeline
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+# --- independent readers -------------------------------------------------------------
+def read_glb(path):
+    """(gltf JSON, accessor(index) -> numpy array) of a .glb file."""
+    data = Path(path).read_bytes()
+    magic, version, length = struct.unpack_from("<4sII", data, 0)
+    assert (magic, version, length) == (b"glTF", 2, len(data))
+    json_length, json_type = struct.unpack_from("<I4s", data, 12)
+    assert json_type == b"JSON"
+    gltf = json.loads(data[20:20 + json_length])
+    bin_start = 20 + json_length
+    bin_length, bin_type = struct.unpack_from("<I4s", data, bin_start)
+    assert bin_type == b"BIN\0"
+    blob = data[bin_start + 8:bin_start + 8 + bin_length]
+    dtypes = {5121: np.uint8, 5123: np.uint16, 5125: np.uint32, 5126: np.float32}
+    widths = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}
+
+    def accessor(index):
+        a = gltf["accessors"][index]
+        view = gltf["bufferViews"][a["bufferView"]]
+        dtype, width = np.dtype(dtypes[a["componentType"]]), widths[a["type"]]
+        start = view.get("byteOffset", 0) + a.get("byteOffset", 0)
+        stride = view.get("byteStride", dtype.itemsize * width)
+        rows = [np.frombuffer(blob, dtype, width, start + k * stride) for k in range(a["count"])]
+        return np.array(rows).reshape(a["count"], width)
+    return gltf, accessor
+
+
+def png_size(path):
+    """(width, height) from a PNG's IHDR chunk."""
+    data = Path(path).read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR"
+    return struct.unpack_from(">II", data, 16)
+
+
+def read_png(path):
+    """(width, height, pixels (h, w, channels) uint8) of an 8-bit RGB/RGBA PNG."""
+    data = Path(path).read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    pos, chunks = 8, {}
+    while pos < len(data):
+        length, kind = struct.unpack_from(">I4s", data, pos)
+        chunks.setdefault(kind, []).append(data[pos + 8:pos + 8 + length])
+        pos += 12 + length
+    width, height, depth, colour = struct.unpack_from(">IIBB", chunks[b"IHDR"][0])
+    assert depth == 8 and colour in (2, 6)
+    channels = 3 if colour == 2 else 4
+    raw = zlib.decompress(b"".join(chunks[b"IDAT"]))
+    stride = width * channels
+    out = np.zeros((height, stride), np.int32)
+    for y in range(height):
+        kind, line = raw[y * (stride + 1)], np.frombuffer(raw, np.uint8, stride, y * (stride + 1) + 1).astype(np.int32)
+        up = out[y - 1] if y else np.zeros(stride, np.int32)
+        row = out[y]
+        for x in range(stride):
+            left = row[x - channels] if x >= channels else 0
+            corner = up[x - channels] if x >= channels else 0
+            if kind == 0:
+                pred = 0
+            elif kind == 1:
+                pred = left
+            elif kind == 2:
+                pred = up[x]
+            elif kind == 3:
+                pred = (left + up[x]) // 2
+            else:
+                p = left + up[x] - corner
+                pa, pb, pc = abs(p - left), abs(p - up[x]), abs(p - corner)
+                pred = left if pa <= pb and pa <= pc else (up[x] if pb <= pc else corner)
+            row[x] = (line[x] + pred) & 0xFF
+    return width, height, out.reshape(height, width, channels).astype(np.uint8)
+
+
+def nodes_by_name(gltf):
+    return {n["name"]: n for n in gltf["nodes"]}
+
+
+def positions(gltf, accessor, node):
+    primitive = gltf["meshes"][node["mesh"]]["primitives"][0]
+    return accessor(primitive["attributes"]["POSITION"]), primitive.get("mode", 4)
+
+
+# --- glTF --------------------------------------------------------------------------------
+def built_room(scene, model, name="office"):
+    room = rooms.new_room(name, scene.collection)
+    linked_model.build_model(room, model)
+    return room
+
+
+def test_gltf_has_one_node_per_surface_with_extras_and_the_room_data(fresh_file, tmp_path):
+    room = built_room(fresh_file, layered_model())
+    room["usage"], room["occupancy"] = "office", 3
+    path = tmp_path / "office.glb"
+    export_room_gltf(room, path)
+    gltf, _ = read_glb(path)
+    nodes = nodes_by_name(gltf)
+    surfaces = {n: v for n, v in nodes.items() if "presure_label" in v.get("extras", {})}
+    walls = [f"Wall.{k:03d}" for k in range(1, 7)]
+    assert sorted(surfaces) == ["Ceiling.001", "Ceiling.002", "Column.001", "Floor"] + walls
+    for node in surfaces.values():
+        assert {"presure_label", "area"} <= set(node["extras"]) and "mesh" in node
+    assert all("plane" in surfaces[n]["extras"] for n in surfaces if not n.startswith("Column"))
+    extras = nodes["office"]["extras"]
+    assert extras["presure_room"] == "office" and extras["usage"] == "office" and extras["occupancy"] == 3
+    assert extras["height"] == pytest.approx(2.7) and extras["height_2"] == pytest.approx(2.2)
+    assert set(nodes["office"]["children"]) == {gltf["nodes"].index(v) for v in surfaces.values()}
+    assert not any(n.startswith("Corner") for n in nodes)  # controls stay out
+    assert sorted(tmp_path.iterdir()) == [path]  # no temporary file left
+
+
+def test_gltf_exports_edited_corners_y_up(fresh_file, tmp_path):
+    model = box_model(4.0, 3.0, 2.5, floor_z=-1.2)
+    room = built_room(fresh_file, model)
+    corner = next(c for c in rooms.parts(room, "presure_corner") if c["presure_corner"] == 2)
+    corner.location.x += 0.5  # corner 2 = (4, 3) moves to (4.5, 3)
+    rooms.set_height(room, 2.8)
+    export_room_gltf(room, tmp_path / "box.glb")
+    gltf, accessor = read_glb(tmp_path / "box.glb")
+    nodes = nodes_by_name(gltf)
+    floor, mode = positions(gltf, accessor, nodes["Floor"])
+    assert mode == 4
+    # glTF is +Y up: Blender (x, y, z) -> (x, z, -y).
+    blender = np.column_stack([floor[:, 0], -floor[:, 2], floor[:, 1]])
+    expected = [[0, 0], [4, 0], [4.5, 3], [0, 3]]
+    assert sorted(map(tuple, np.round(blender[:, :2], 4))) == sorted(map(tuple, expected))
+    assert np.allclose(blender[:, 2], -1.2, atol=1e-5)
+    wall, _ = positions(gltf, accessor, nodes["Wall.002"])  # corner 1 -> corner 2
+    assert wall[:, 1].max() == pytest.approx(-1.2 + 2.8, abs=1e-5)
+    assert np.linalg.norm(wall[:, [0, 2]] - [4.5, -3], axis=1).min() < 1e-5
+
+
+def test_gltf_points_and_reimport(fresh_file, tmp_path):
+    result = Pipeline([read_scan(SAMPLES / "room1_a.txt")]).run_all()
+    room = build_room(result, "room1", fresh_file)
+    path = tmp_path / "room1.glb"
+    export_room_gltf(room, path, with_points=True)
+    gltf, accessor = read_glb(path)
+    cloud, mode = positions(gltf, accessor, nodes_by_name(gltf)["room1 points"])
+    clean = result.points[result.labels != NOISE]
+    assert mode == 0 and len(cloud) == len(clean)
+    assert np.allclose(np.sort(cloud[:, 1]), np.sort(clean[:, 2]), atol=1e-4)  # Blender z = glTF y
+
+    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+    bpy.ops.import_scene.gltf(filepath=str(path))
+    imported = {o.name: o for o in bpy.data.objects}
+    walls = [o for o in imported.values() if o.get("presure_label") == "wall"]
+    assert len(walls) == len(result.model.walls)
+    floor = next(o for o in imported.values() if o.get("presure_label") == "floor")
+    xy = np.array([(floor.matrix_world @ v.co)[:2] for v in floor.data.vertices])
+    assert sorted(map(tuple, np.round(xy, 3))) == sorted(map(tuple, np.round(result.model.footprint, 3)))
+    assert imported["room1"]["presure_room"] == "room1"
+
+
+# --- renders -------------------------------------------------------------------------------
+@pytest.mark.parametrize("view", ["cutaway", "interior"])
+def test_render_is_a_coloured_png_of_the_asked_size(fresh_file, tmp_path, view):
+    room = built_room(fresh_file, layered_model())
+    before = sorted(o.name for o in bpy.data.objects), fresh_file.camera, fresh_file.render.engine
+    path = tmp_path / f"office.{view}.png"
+    render_room(room, path, view, resolution=(160, 120))
+    width, height, pixels = read_png(path)
+    assert (width, height) == (160, 120)
+    colours = np.unique(pixels[..., :3].reshape(-1, 3), axis=0)
+    assert len(colours) > 20  # surfaces, shading, legend: not one flat colour
+    r, b = pixels[..., 0].astype(int), pixels[..., 2].astype(int)
+    assert np.count_nonzero(r > b + 25) > 0.02 * width * height  # the floor's brown label colour shows
+    assert (sorted(o.name for o in bpy.data.objects), fresh_file.camera, fresh_file.render.engine) == before
+    assert sorted(tmp_path.iterdir()) == [path]
+
+
+# --- File > Export operators -----------------------------------------------------------------
+def test_export_operators_write_the_edited_room(fresh_file, tmp_path):
+    import ifcopenshell
+    import ifcopenshell.util.element as ifc_element
+    room = built_room(fresh_file, box_model(4.0, 3.0, 2.5, floor_z=0.0))
+    fresh_file.presure.room = room
+    corner = next(c for c in rooms.parts(room, "presure_corner") if c["presure_corner"] == 1)
+    corner.location.x += 1.0  # the south wall grows from 4 m to 5 m
+    assert bpy.ops.presure.export_plan(filepath=str(tmp_path / "plan.svg")) == {"FINISHED"}
+    assert bpy.ops.presure.export_ifc(filepath=str(tmp_path / "room.ifc")) == {"FINISHED"}
+    assert bpy.ops.presure.export_gltf(filepath=str(tmp_path / "room.glb"), with_points=False) == {"FINISHED"}
+    svg = ET.parse(tmp_path / "plan.svg").getroot()
+    labels = [t.text for t in svg.iter("{http://www.w3.org/2000/svg}text") if t.get("class") == "wall-length"]
+    assert labels[0] == "5.00 m"
+    f = ifcopenshell.open(str(tmp_path / "room.ifc"))
+    space = ifc_element.get_psets(f.by_type("IfcSpace")[0])["Qto_SpaceBaseQuantities"]
+    assert space["GrossFloorArea"] == pytest.approx((4 + 5) / 2 * 3, abs=1e-3)
+    gltf, _ = read_glb(tmp_path / "room.glb")
+    assert nodes_by_name(gltf)["Wall.001"]["extras"]["length"] == pytest.approx(5.0, abs=1e-4)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.svg", "room.glb", "room.ifc"]
+
+
+def test_failed_export_leaves_no_file(fresh_file, tmp_path):
+    fresh_file.presure.room = built_room(fresh_file, box_model())
+    (tmp_path / "taken.svg").mkdir()  # the rename onto a folder fails after the file was written
+    with pytest.raises(RuntimeError):
+        bpy.ops.presure.export_plan(filepath=str(tmp_path / "taken.svg"))
+    assert [p.name for p in tmp_path.iterdir()] == ["taken.svg"] and not any((tmp_path / "taken.svg").iterdir())
+
+
+def test_export_menu_entries(addon):
+    drawn = [getattr(f, "__name__", "") for f in bpy.types.TOPBAR_MT_file_export._dyn_ui_initialize()]
+    assert "export_menu" in drawn
+
+
+# --- the command line ----------------------------------------------------------------------------
+def test_cli_writes_every_format_for_every_sample_room(tmp_path):
+    import ifcopenshell
+    import ifcopenshell.util.element as ifc_element
+    formats = "json,labels,glb,ifc,svg,png,interior,html"
+    run = subprocess.run([sys.executable, "-m", "presure_addon", "convert", str(SAMPLES), "-o", str(tmp_path),
+                          "--formats", formats], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    names = sorted(p.stem[:-2] for p in SAMPLES.glob("*_a.txt"))  # room1_a.txt -> room1
+    suffixes = [".report.json", ".labels.txt", ".glb", ".ifc", ".plan.svg", ".cutaway.png", ".interior.png",
+                ".report.html"]
+    expected = sorted(n + s for n in names for s in suffixes)
+    assert sorted(p.name for p in tmp_path.iterdir()) == expected  # and no staged file left
+    assert len(names) == 5
+    for name in names:
+        room = json.loads((tmp_path / f"{name}.report.json").read_text())["room"]
+        gltf, _ = read_glb(tmp_path / f"{name}.glb")
+        labels = [n["extras"]["presure_label"] for n in gltf["nodes"] if "presure_label" in n.get("extras", {})]
+        assert labels.count("wall") == len(room["walls"]) and labels.count("floor") == 1
+        f = ifcopenshell.open(str(tmp_path / f"{name}.ifc"))
+        assert len(f.by_type("IfcWall")) == len(room["walls"]) and len(f.by_type("IfcColumn")) == len(room["columns"])
+        q = ifc_element.get_psets(f.by_type("IfcSpace")[0])["Qto_SpaceBaseQuantities"]
+        assert q["NetFloorArea"] == pytest.approx(room["floor_area"], abs=1e-3)
+        assert q["NetVolume"] == pytest.approx(room["volume"], abs=1e-3)
+        svg = ET.parse(tmp_path / f"{name}.plan.svg").getroot()
+        assert len([t for t in svg.iter("{http://www.w3.org/2000/svg}text") if t.get("class") == "wall-length"]) \
+            == len(room["walls"])
+        for view in ("cutaway", "interior"):
+            assert png_size(tmp_path / f"{name}.{view}.png") == (640, 480)
+        assert "<svg" in (tmp_path / f"{name}.report.html").read_text()
