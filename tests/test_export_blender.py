@@ -217,6 +217,21 @@ def test_export_operators_write_the_edited_room(fresh_file, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.svg", "room.glb", "room.ifc"]
 
 
+def test_render_and_report_operators_write_the_named_files(fresh_file, tmp_path):
+    room = built_room(fresh_file, box_model(4.0, 3.0, 2.5, floor_z=0.0))
+    fresh_file.presure.room = room
+    fresh_file.render.resolution_x, fresh_file.render.resolution_y = 160, 120
+    assert bpy.ops.presure.export_render(filepath=str(tmp_path / "look.png"), view="interior") == {"FINISHED"}
+    assert bpy.ops.presure.export_report(filepath=str(tmp_path / "room.html")) == {"FINISHED"}
+    width, height, pixels = read_png(tmp_path / "look.png")
+    assert width > 0 and len(np.unique(pixels[..., :3].reshape(-1, 3), axis=0)) > 20
+    page = ET.fromstring((tmp_path / "room.html").read_text().split("\n", 1)[1])  # after the doctype
+    cells = [td.text for td in page.iter("td")]
+    assert "length" in cells and 4.0 in [float(c) for c in cells if c and c.replace(".", "").isdigit()]
+    assert page.find(".//{http://www.w3.org/2000/svg}svg") is not None  # the plan is inline
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["look.png", "room.html"]
+
+
 def test_failed_export_leaves_no_file(fresh_file, tmp_path):
     fresh_file.presure.room = built_room(fresh_file, box_model())
     (tmp_path / "taken.svg").mkdir()  # the rename onto a folder fails after the file was written

@@ -1,4 +1,5 @@
-"""File > Export entries for the active room: glTF 2.0 (.glb), IFC4 (.ifc) and the as-built plan (.svg).
+"""File > Export entries for the active room: glTF 2.0 (.glb), IFC4 (.ifc), the as-built plan (.svg),
+a teaching render (.png) and the assessment report (.html).
 
 Each exports the model as it is now, corner and height edits included: glTF
 through Blender's exporter with the hooks applied, IFC and SVG from a RoomModel
@@ -11,10 +12,10 @@ from pathlib import Path
 
 import bpy
 import numpy as np
-from bpy.props import BoolProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper
 
-from ..blender import measure, stages
+from ..blender import measure, render, stages
 from ..blender import room as rooms
 from ..blender.export_gltf import export_room_gltf
 from ..core import geometry2d as g2
@@ -22,6 +23,7 @@ from ..core.errors import PresureError
 from ..core.model import Ceiling, Column, RoomModel, Wall
 from ..export.ifc import write_ifc
 from ..export.plan import write_plan
+from ..export.report_html import write_report_html
 from .props import active_room
 
 
@@ -133,14 +135,42 @@ class PRESURE_OT_export_plan(_ExportRoom, bpy.types.Operator):
         staged(path, lambda temp: write_plan(model, temp, room.name))
 
 
+class PRESURE_OT_export_render(_ExportRoom, bpy.types.Operator):
+    """Render the active room for teaching: a cutaway with the ceiling hidden, or an interior view"""
+
+    bl_idname, bl_label = "presure.export_render", "Export Room Render"
+    filename_ext = ".png"
+    filter_glob: StringProperty(default="*.png", options={"HIDDEN"})
+    view: EnumProperty(name="View", items=[("cutaway", "Cutaway", "From above, ceiling hidden (thesis Fig. 7.4)"),
+                                           ("interior", "Interior", "Wide view from the scanner's station")])
+
+    def export(self, context, room, path):
+        render.render_room(room, path, self.view)  # stages and renames itself
+
+
+class PRESURE_OT_export_report(_ExportRoom, bpy.types.Operator):
+    """Export the active room's assessment (noise, clutter, accuracy, registration, plan) as an HTML page"""
+
+    bl_idname, bl_label = "presure.export_report", "Export Room Report"
+    filename_ext = ".html"
+    filter_glob: StringProperty(default="*.html", options={"HIDDEN"})
+
+    def export(self, context, room, path):
+        report = dict(scene_report(room), room=scene_model(room, context.evaluated_depsgraph_get()).to_dict())
+        staged(path, lambda temp: write_report_html(report, temp, room.name))
+
+
 def export_menu(self, context):
     for op, text in ((PRESURE_OT_export_gltf, "PreSuRe Room glTF (.glb)"),
                      (PRESURE_OT_export_ifc, "PreSuRe Room IFC (.ifc)"),
-                     (PRESURE_OT_export_plan, "PreSuRe Room Plan (.svg)")):
+                     (PRESURE_OT_export_plan, "PreSuRe Room Plan (.svg)"),
+                     (PRESURE_OT_export_render, "PreSuRe Room Render (.png)"),
+                     (PRESURE_OT_export_report, "PreSuRe Room Report (.html)")):
         self.layout.operator(op.bl_idname, text=text)
 
 
-CLASSES = (PRESURE_OT_export_gltf, PRESURE_OT_export_ifc, PRESURE_OT_export_plan)
+CLASSES = (PRESURE_OT_export_gltf, PRESURE_OT_export_ifc, PRESURE_OT_export_plan, PRESURE_OT_export_render,
+           PRESURE_OT_export_report)
 
 
 def register_menus():
