@@ -1,29 +1,46 @@
 """The real PCL room scans (two 360-degree scans of one room, from ../shared, not in the repo)."""
+import functools
+import json
 import subprocess
 import sys
+from pathlib import Path
 
-from conftest import REPO
-from presure_addon.core.io import read_scan
-from presure_addon.core.pipeline import Pipeline
+import pytest
 
+from conftest import REPO, SHARED_REAL
 
-def test_first_pcl_scan_gives_the_main_room(real_dir):
-    room = Pipeline([read_scan(real_dir / "pcl-room-scans" / "room_scan1.pcd")]).model_room().model
-    length, width = room.length_width
-    assert not room.partial and len(room.footprint) == 4
-    assert 10.0 < length < 11.5 and 4.4 < width < 5.0  # main room about 10.5 x 4.9 m
-    assert 2.8 < room.height < 3.0
-    assert abs(room.floor_z + 1.27) < 0.05  # the sensor stood about 1.27 m above the floor
+SCANS = ("room_scan1", "room_scan2")
 
 
-def test_second_pcl_scan_converts_or_fails_in_one_line(real_dir, tmp_path):
-    # Its room opens onto adjoining spaces on several sides; the footprint is not yet found
-    # reliably (see README), but the command must never leave a traceback or a partial output.
+@functools.lru_cache(maxsize=None)
+def converted_room(name, out_root):
+    """The `room` section of the report the CLI writes for one scan."""
     out = subprocess.run([sys.executable, "-m", "presure_addon", "convert",
-                          str(real_dir / "pcl-room-scans" / "room_scan2.pcd"), "-o", str(tmp_path / "out")],
-                         cwd=REPO, capture_output=True, text=True, timeout=120)
-    if out.returncode:
-        assert out.stderr.startswith("presure: error: room_scan2:") and len(out.stderr.splitlines()) == 1
-        assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
-    else:
-        assert (tmp_path / "out" / "room_scan2.report.json").exists()
+                          str(SHARED_REAL / "pcl-room-scans" / f"{name}.pcd"), "-o", f"{out_root}/{name}"],
+                         cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    return json.loads((Path(out_root) / name / f"{name}.report.json").read_text())["room"]
+
+
+@pytest.fixture(scope="module")
+def out_root(tmp_path_factory):
+    if not SHARED_REAL.is_dir():
+        pytest.skip(f"real scans not available: {SHARED_REAL} is absent (it ships beside the repo, not in it)")
+    return str(tmp_path_factory.mktemp("pcl"))
+
+
+@pytest.mark.parametrize("name", SCANS)
+def test_each_pcl_scan_gives_the_main_room(name, out_root):
+    room = converted_room(name, out_root)
+    assert not room["partial"] and len(room["footprint"]) == 4
+    assert 10.0 < room["length"] < 11.5 and 4.4 < room["width"] < 5.0  # main room about 10.5 x 4.9 m
+    assert 2.8 < room["height"] < 3.0
+    assert abs(room["floor_z"] + 1.27) < 0.05  # the sensor stood about 1.27 m above the floor
+    assert [c["height"] for c in room["ceilings"]] == [room["height"]]  # beams are no ceiling level
+
+
+def test_the_two_pcl_scans_agree_on_the_room_within_5_cm(out_root):
+    # The scans stand about 1.9 m apart, turned by about 40 degrees; the room is the same.
+    first, second = (converted_room(name, out_root) for name in SCANS)
+    for key in ("length", "width", "height"):
+        assert abs(first[key] - second[key]) < 0.05, (key, first[key], second[key])

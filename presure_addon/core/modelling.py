@@ -23,14 +23,37 @@ class ModellingResult:
     figures: dict = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class WallBand:
+    """Heights where wall lines are looked for: from `bottom` above the floor to
+    `below_ceiling` under the lowest ceiling level (or the highest one)."""
+    name: str
+    bottom: float
+    below_ceiling: float
+    under_highest: bool = False
+
+    def mask(self, z, floor_z, levels) -> np.ndarray:
+        top = floor_z + (max(levels) if self.under_highest else min(levels)) - self.below_ceiling
+        bottom = floor_z + self.bottom
+        if top - bottom < 0.3:
+            bottom = floor_z + 0.3
+        return (z > bottom) & (z < top)
+
+
+# First above most furniture and under any soffit. Where that gives no closed footprint
+# (wide openings below door height show the walls of the rooms beyond), between the
+# door heads and the main ceiling, where lintels close the openings; beams and soffit
+# faces there lie inside the room and the farthest-line rule passes over them.
+WALL_BANDS = (WallBand("above furniture", 1.25, 0.10), WallBand("above doors", 2.0, 0.08, under_highest=True))
+
+
 def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
-               wall_band=(1.25, 0.10)) -> ModellingResult:
+               wall_bands=WALL_BANDS) -> ModellingResult:
     """Room model from levelled points (scanner at the origin) and their normals.
 
-    Walls are found in a band from `wall_band[0]` above the floor to
-    `wall_band[1]` below the lowest ceiling, above most furniture. With an
-    `envelope` (the surfacing stage's detection), its walls are refitted to
-    these points instead of being found again.
+    Walls are found in the first of `wall_bands` that gives a closed footprint.
+    With an `envelope` (the surfacing stage's detection), its walls are refitted
+    to these points instead of being found again.
     """
     pts, nrm = np.asarray(points, float), np.asarray(normals, float)
     xy, z = pts[:, :2], pts[:, 2]
@@ -40,24 +63,25 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
     levels = detect_levels(z[horizontal], floor_z)
     if not levels:
         raise PipelineError("no ceiling found: too few horizontal points above the scanner")
-    # A first guess of the levels sets the wall band; they are found again inside the footprint.
-    bottom = floor_z + wall_band[0]
-    top = floor_z + min(levels) - wall_band[1]
-    if top - bottom < 0.3:
-        bottom = floor_z + 0.3
-    band = vertical & (z > bottom) & (z < top)
+    # A first guess of the levels sets the wall bands; they are found again inside the footprint.
     if envelope is not None:
         lines, edge_lines = lines_from_polygon(envelope.footprint, [w.observed for w in envelope.walls])
         corners = envelope.footprint.copy()
         partial = envelope.partial  # clutter removal leaves gaps in bearing; the scan's coverage is the envelope's
+        band_used = "the surfacing envelope"
     else:
         far = np.linalg.norm(xy, axis=1) > 0.5
         coverage = angular_coverage(xy[far])
         partial = not coverage.full
-        lines = detect_lines(xy[band], facing[band])
-        corners, edge_lines = _footprint(lines, xy, coverage)
-    if corners is None or not _plausible(corners, xy):
-        raise PipelineError(f"no closed footprint: found {len(lines)} wall lines, too few around the scanner")
+        for wall_band in wall_bands:
+            band = vertical & wall_band.mask(z, floor_z, levels)
+            lines = detect_lines(xy[band], facing[band])
+            corners, edge_lines = _footprint(lines, xy, coverage)
+            band_used = wall_band.name
+            if corners is not None:
+                break
+        else:
+            raise PipelineError(f"no closed footprint: found {len(lines)} wall lines, too few around the scanner")
     fit = vertical & (z > floor_z + 0.15) & (z < floor_z + max(levels) - 0.05)
     corners, lines = refine_walls(corners, edge_lines, lines, xy[fit])
     horizontal_above = horizontal & (z > floor_z + 1.8) & g2.point_in_polygon(xy, corners)
@@ -73,7 +97,7 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
         "ceiling_levels": [round(h, 4) for h in levels],
         "columns": len(model.columns),
         "coverage": "partial" if partial else "full",
-        "walls_from": "surfacing envelope" if envelope is not None else "detection",
+        "walls_found_in": band_used,
     }
     return ModellingResult(model, figures)
 
