@@ -45,6 +45,9 @@ class WallBand:
 # door heads and the main ceiling, where lintels close the openings; beams and soffit
 # faces there lie inside the room and the farthest-line rule passes over them.
 WALL_BANDS = (WallBand("above furniture", 1.25, 0.10), WallBand("above doors", 2.0, 0.08, under_highest=True))
+# Walls are refitted over their whole height above furniture: radiators, cabinets and
+# skirting boards in front of a wall would pull its line into the room.
+WALL_REFIT = WallBand("refit", 1.25, 0.05, under_highest=True)
 
 
 def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
@@ -82,7 +85,7 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
                 break
         else:
             raise PipelineError(f"no closed footprint: found {len(lines)} wall lines, too few around the scanner")
-    fit = vertical & (z > floor_z + 0.15) & (z < floor_z + max(levels) - 0.05)
+    fit = vertical & WALL_REFIT.mask(z, floor_z, levels)
     corners, lines = refine_walls(corners, edge_lines, lines, xy[fit])
     horizontal_above = horizontal & (z > floor_z + 1.8) & g2.point_in_polygon(xy, corners)
     levels = detect_levels(z[horizontal_above], floor_z) or levels

@@ -7,7 +7,8 @@ farthest well-supported line, since clutter stands in front of walls. A line
 broken by a door, a window, a column or furniture is the same line on both
 sides of the break, so such breaks are closed; neighbouring walls are then
 intersected, so every corner is shared by two walls (relationship modelling),
-also where clutter hid the corner itself.
+also where clutter hid the corner itself. Walls that are square to each other within
+a degree and a half are refitted with one shared orientation, each on its own face.
 """
 from __future__ import annotations
 
@@ -347,7 +348,99 @@ def refine_walls(corners, edge_lines, lines, xy, iterations=2):
                 normal, offset, rms = fit_line(xy[idx])
                 lines[li] = Line(normal, offset, xy[idx], rms)
         corners = _reintersect(corners, edge_lines, lines)
-    return corners, lines
+    lines = square_walls(lines, sorted({li for li in edge_lines if li >= 0}))
+    return _reintersect(corners, edge_lines, lines), lines
+
+
+def square_walls(lines, used, angle_deg=1.5, lean_deg=1.0, min_share=0.4) -> list[Line]:
+    """Walls within `angle_deg` of parallel or perpendicular to each other share one orientation,
+    each placed on its densest face; a wall whose face leans away from it keeps its own line.
+
+    A wall with a niche or a pilaster fits a line tilted by a degree or two; two scans of one
+    room then disagree on its length by centimetres. Rooms are built square more often than
+    not, and where one is not (a trapezium, an old building's splay) the walls lie beyond
+    `angle_deg`, or the face of a wall leans by more than `lean_deg` from the shared orientation.
+    """
+    lines = list(lines)
+    angle = {i: _orientation(lines[i]) for i in used}
+    free = sorted(used, key=lambda i: -lines[i].support)
+    while free:
+        lead = free[0]
+        group = [i for i in free if abs(_quarter_turn(angle[i] - angle[lead])) < np.radians(angle_deg)]
+        free = [i for i in free if i not in group]
+        while len(group) >= 2:
+            faces = {i: lines[i] for i in group}
+            for _ in range(3):  # faces settle the shared orientation, so a niche no longer tilts it
+                shared = _mean_orientation(faces.values())
+                faces = {i: _face(lines[i], shared, min_share) for i in group}
+                if not all(faces.values()):
+                    break
+            refused = [i for i in group if faces[i] is None
+                       or abs(_quarter_turn(_orientation(faces[i]) - shared)) > np.radians(lean_deg)]
+            if not refused:
+                for i in group:
+                    lines[i] = _turned(faces[i], shared)
+                break
+            group = [i for i in group if i not in refused]
+    return lines
+
+
+def _orientation(line: Line) -> float:
+    return float(np.arctan2(line.normal[1], line.normal[0]))
+
+
+def _quarter_turn(angle):
+    """An angle difference folded to (-45, 45] degrees: walls at right angles count as aligned."""
+    return (angle + np.pi / 4) % (np.pi / 2) - np.pi / 4
+
+
+def _mean_orientation(lines) -> float:
+    """Support-weighted mean orientation modulo 90 degrees (averaged on a circle at four times the angle)."""
+    lines = list(lines)
+    turns = np.exp(4j * np.array([_orientation(ln) for ln in lines]))
+    return float(np.angle((np.array([ln.support for ln in lines]) * turns).sum()) / 4)
+
+
+def _turned_normal(line: Line, angle) -> np.ndarray:
+    """`angle` plus the multiple of 90 degrees nearest to the line's own normal."""
+    own = _orientation(line)
+    turned = angle + np.round((own - angle) / (np.pi / 2)) * (np.pi / 2)
+    return np.array([np.cos(turned), np.sin(turned)])
+
+
+def _face(line: Line, angle, min_share) -> Line | None:
+    """The line's own fit to its densest face seen at `angle`, or None when that face holds too few points.
+
+    The face is the densest band of points within `spread` of one offset, where `spread` is
+    2.5 times the wall's own range noise: narrow enough to tell a face from its niche on a
+    near wall, wide enough to keep a far, noisy wall whole."""
+    across = line.points @ _turned_normal(line, angle)
+    along = line.points @ np.array([-line.normal[1], line.normal[0]])
+    spread = min(2.5 * _noise(across, along), float(np.median(inlier_tolerance(line.points))))
+    order = np.sort(across)
+    reach = np.searchsorted(order, order + 2 * spread)
+    start = int(np.argmax(reach - np.arange(len(order))))
+    face = np.abs(across - order[start:reach[start]].mean()) < spread
+    if face.sum() < max(min_share * len(across), 3):
+        return None
+    normal, offset, rms = fit_line(line.points[face])
+    return Line(normal, offset, line.points[face], rms)
+
+
+def _noise(across, along, piece=0.5) -> float:
+    """Point scatter across a wall (robust): the median over half-metre pieces of the wall
+    of each piece's MAD, so a niche or a pilaster, a step between pieces, does not count."""
+    pieces = np.floor((along - along.min()) / piece).astype(int)
+    spreads = [np.median(np.abs(a - np.median(a))) for a in (across[pieces == k] for k in np.unique(pieces))
+               if len(a) >= 5]
+    return max(1.4826 * float(np.median(spreads)), 1e-3) if spreads else float(np.std(across))
+
+
+def _turned(face: Line, angle) -> Line:
+    normal = _turned_normal(face, angle)
+    across = face.points @ normal
+    offset = float(across.mean())
+    return Line(normal, offset, face.points, float(np.sqrt(((across - offset) ** 2).mean())))
 
 
 def _reintersect(corners, edge_lines, lines):
