@@ -30,11 +30,9 @@ def _write_labels(result: PipelineResult, path: Path, name: str) -> None:
 
 
 def _write_blend(result: PipelineResult, path: Path, name: str) -> None:
-    try:
-        from .blender.blend_writer import write_blend
-    except ImportError as err:
-        raise ParameterError(f"--formats blend needs Blender or the bpy module ({err})") from None
-    write_blend(result, path, name)
+    blend_writer, console = _blender_module("blend", "blend_writer"), _blender_module("blend", "console")
+    with console.quiet_console():
+        blend_writer.write_blend(result, path, name)
 
 
 def _blender_module(fmt, module):
@@ -47,20 +45,23 @@ def _blender_module(fmt, module):
 
 def _write_glb(result: PipelineResult, path: Path, name: str) -> None:
     blend_writer, export_gltf = _blender_module("glb", "blend_writer"), _blender_module("glb", "export_gltf")
+    console = _blender_module("glb", "console")
     import bpy
-    bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
-    export_gltf.export_room_gltf(blend_writer.build_room(result, name, bpy.context.scene), path)
+    with console.quiet_console():
+        bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+        export_gltf.export_room_gltf(blend_writer.build_room(result, name, bpy.context.scene), path)
 
 
 def _render_writer(view):
     def write(result: PipelineResult, path: Path, name: str) -> None:
         render, linked_model = _blender_module("png", "render"), _blender_module("png", "linked_model")
-        rooms = _blender_module("png", "room")
+        rooms, console = _blender_module("png", "room"), _blender_module("png", "console")
         import bpy
-        bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
-        room = rooms.new_room(name, bpy.context.scene.collection)
-        linked_model.build_model(room, result.model)
-        render.render_room(room, path, view)
+        with console.quiet_console():
+            bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
+            room = rooms.new_room(name, bpy.context.scene.collection)
+            linked_model.build_model(room, result.model)
+            render.render_room(room, path, view)
     return write
 
 

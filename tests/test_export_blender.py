@@ -254,6 +254,9 @@ def test_cli_writes_every_format_for_every_sample_room(tmp_path):
                           "--formats", formats], cwd=REPO, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     names = sorted(p.stem[:-2] for p in SAMPLES.glob("*_a.txt"))  # room1_a.txt -> room1
+    # Only the converter speaks: a line per room and its files, none of Blender's console chatter.
+    assert run.stderr == ""
+    assert [line.split(":")[0] for line in run.stdout.splitlines() if not line.startswith("  ")] == names
     suffixes = [".report.json", ".labels.txt", ".glb", ".ifc", ".plan.svg", ".cutaway.png", ".interior.png",
                 ".report.html"]
     expected = sorted(n + s for n in names for s in suffixes)
