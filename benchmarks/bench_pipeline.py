@@ -11,7 +11,6 @@ memory is its own.
 from __future__ import annotations
 
 import json
-import resource
 import subprocess
 import sys
 import time
@@ -23,7 +22,9 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from presure_addon.core import geometry2d as g2  # noqa: E402
+from presure_addon.core.assessment import assess  # noqa: E402
 from presure_addon.core.io import Scan, read_scan  # noqa: E402
+from presure_addon.core.model import RoomModel  # noqa: E402
 from presure_addon.core.pipeline import Pipeline, PipelineParams  # noqa: E402
 
 CACHE = REPO / "benchmarks" / ".cache"
@@ -35,50 +36,68 @@ def f1(pred, true):
     return 2 * tp / max(np.count_nonzero(pred) + np.count_nonzero(true), 1)
 
 
-def quality_row(name, params=PipelineParams()):
+def score_room(name, model: RoomModel, labels, rotation_deg, seconds) -> dict:
+    """One quality row: `model` in SCAN_A's levelled frame (where the truth is), `labels` per input
+    point (SCAN_A then SCAN_B), `rotation_deg` the registration's turn after the half turn (None for
+    one scan), `seconds` the time the conversion took."""
     truth = json.loads((SAMPLES / f"{name}.truth.json").read_text())
-    scans = [read_scan(SAMPLES / s) for s in truth["scans"]]
     asb = truth["asbuilt"]
-    params = PipelineParams(params.noise_method, params.clutter_method, params.radius,
-                            (asb["length"], asb["width"], asb["height"]))
-    res = Pipeline(scans, params).run_all()
     true = np.loadtxt(SAMPLES / f"{name}.truth.labels", dtype=int)
-    lab = res.labels
     tm = truth["model"]
     fp_true = np.array(tm["footprint"])
-    corners = [np.linalg.norm(fp_true - c, axis=1).min() for c in res.model.footprint]
-    ceil_err = max(min(abs(c.height - t["height"]) for c in res.model.ceilings) for t in tm["ceilings"])
-    structure_t, structure_p = np.isin(true, (2, 3, 4, 5)), np.isin(lab, (2, 3, 4, 5))
-    cols_found = sum(any(g2.polygon_iou(c.polygon, np.array(t)) > 0.3 for c in res.model.columns)
+    corners = [np.linalg.norm(fp_true - c, axis=1).min() for c in model.footprint]
+    ceil_err = max(min(abs(c.height - t["height"]) for c in model.ceilings) for t in tm["ceilings"])
+    structure_t, structure_p = np.isin(true, (2, 3, 4, 5)), np.isin(labels, (2, 3, 4, 5))
+    cols_found = sum(any(g2.polygon_iou(c.polygon, np.array(t)) > 0.3 for c in model.columns)
                      for t in tm["columns"])
     return {
         "room": name,
-        "iou": g2.polygon_iou(res.model.footprint, fp_true),
+        "iou": g2.polygon_iou(model.footprint, fp_true),
         "corner_cm": 100 * float(np.median(corners)),
-        "height_cm": 100 * abs(res.model.height - tm["height"]),
+        "height_cm": 100 * abs(model.height - tm["height"]),
         "ceiling_cm": 100 * ceil_err,
-        "columns": f"{cols_found}/{len(tm['columns'])}+{len(res.model.columns) - cols_found}",
-        "accuracy": res.report["assessment"]["accuracy_percent"],
-        "noise_recall": np.count_nonzero((lab == 0) & (true == 0)) / max(np.count_nonzero(true == 0), 1),
-        "structure_lost": np.count_nonzero((lab == 0) & structure_t) / structure_t.sum(),
+        "columns": f"{cols_found}/{len(tm['columns'])}+{len(model.columns) - cols_found}",
+        "accuracy": assess(model, 0.0, 0.0, (asb["length"], asb["width"], asb["height"])).accuracy_percent,
+        "noise_recall": np.count_nonzero((labels == 0) & (true == 0)) / max(np.count_nonzero(true == 0), 1),
+        "structure_lost": np.count_nonzero((labels == 0) & structure_t) / structure_t.sum(),
         "f1_structure": f1(structure_p, structure_t),
-        "f1_clutter": f1(lab == 1, true == 1),
-        "rotation_err_deg": (abs(res.report["registration"]["rotation_deg"] - truth["registration"]["rotation_deg"])
+        "f1_clutter": f1(labels == 1, true == 1),
+        "rotation_err_deg": (abs(rotation_deg - truth["registration"]["rotation_deg"])
                              if truth["registration"] else float("nan")),
-        "seconds": res.report["timings_s"]["total"],
+        "seconds": seconds,
     }
 
 
-def quality_table():
-    rows = [quality_row(f"room{k}") for k in range(1, 6)]
-    cols = [("room", "{}"), ("iou", "{:.4f}"), ("corner_cm", "{:.2f}"), ("height_cm", "{:.2f}"),
-            ("ceiling_cm", "{:.2f}"), ("columns", "{}"), ("accuracy", "{:.3f}"), ("noise_recall", "{:.3f}"),
-            ("structure_lost", "{:.4f}"), ("f1_structure", "{:.4f}"), ("f1_clutter", "{:.3f}"),
-            ("rotation_err_deg", "{:.3f}"), ("seconds", "{:.2f}")]
-    print("| " + " | ".join(c for c, _ in cols) + " |")
-    print("|" + "---|" * len(cols))
+def room_scans(name) -> list[Scan]:
+    """The sample room's half scans, SCAN_A first."""
+    truth = json.loads((SAMPLES / f"{name}.truth.json").read_text())
+    return [read_scan(SAMPLES / s) for s in truth["scans"]]
+
+
+def quality_row(name, params=PipelineParams()):
+    asb = json.loads((SAMPLES / f"{name}.truth.json").read_text())["asbuilt"]
+    params = PipelineParams(params.noise_method, params.clutter_method, params.radius,
+                            (asb["length"], asb["width"], asb["height"]))
+    res = Pipeline(room_scans(name), params).run_all()
+    rotation = res.report["registration"]["rotation_deg"] if "registration" in res.report else None
+    return score_room(name, res.model, res.labels, rotation, res.report["timings_s"]["total"])
+
+
+QUALITY_COLUMNS = [("room", "{}"), ("iou", "{:.4f}"), ("corner_cm", "{:.2f}"), ("height_cm", "{:.2f}"),
+                   ("ceiling_cm", "{:.2f}"), ("columns", "{}"), ("accuracy", "{:.3f}"), ("noise_recall", "{:.3f}"),
+                   ("structure_lost", "{:.4f}"), ("f1_structure", "{:.4f}"), ("f1_clutter", "{:.3f}"),
+                   ("rotation_err_deg", "{:.3f}"), ("seconds", "{:.2f}")]
+
+
+def print_quality(rows):
+    print("| " + " | ".join(c for c, _ in QUALITY_COLUMNS) + " |")
+    print("|" + "---|" * len(QUALITY_COLUMNS))
     for r in rows:
-        print("| " + " | ".join(fmt.format(r[c]) for c, fmt in cols) + " |")
+        print("| " + " | ".join(fmt.format(r[c]) for c, fmt in QUALITY_COLUMNS) + " |")
+
+
+def quality_table():
+    print_quality([quality_row(f"room{k}") for k in range(1, 6)])
 
 
 def big_scan(points: int) -> list[Path]:
@@ -98,14 +117,20 @@ def big_scan(points: int) -> list[Path]:
     return paths
 
 
+def peak_mb() -> float:
+    """This process's own peak resident memory. Not getrusage's ru_maxrss: Linux carries the
+    parent's peak over into a child it spawns, so every child would report at least the parent's."""
+    with open("/proc/self/status") as status:
+        return next(int(line.split()[1]) for line in status if line.startswith("VmHWM:")) / 1024
+
+
 def speed_one(points: int) -> dict:
     scans = [Scan(np.load(p), str(p), "m", ["x", "y", "z"], {}) for p in big_scan(points)]
     start = time.perf_counter()
     res = Pipeline(scans).run_all()
     total = time.perf_counter() - start
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     t = res.report["timings_s"]
-    return {"points": sum(len(s.points) for s in scans), "total_s": total, "peak_mb": peak_mb,
+    return {"points": sum(len(s.points) for s in scans), "total_s": total, "peak_mb": peak_mb(),
             **{k: t.get(k, 0.0) for k in ("noise", "registration", "surfacing", "modelling")}}
 
 
