@@ -160,7 +160,8 @@ def test_report_html_shows_the_assessment_and_embeds_the_plan():
     root = ET.fromstring(page.split("\n", 1)[1].replace("&nbsp;", " "))  # XHTML-clean apart from the doctype
     text = " ".join(root.itertext())
     for figure in ("noise", "registration", "rotation_deg", "99.9", str(report["noise_percent"]),
-                   f"{result.model.floor_area:.3f}".rstrip("0")):
+                   # the page shows the room as the report holds it (corners to 0.1 mm)
+                   f"{RoomModel.from_dict(report['room']).floor_area:.3f}".rstrip("0")):
         assert figure in text
     assert root.find(f".//{SVG}polygon[@id='footprint']") is not None
     assert {o.get("data") for o in root.iter("object")} == {"room5.cutaway.png", "room5.interior.png"}

@@ -7,6 +7,14 @@ or a multipath return behind a wall) is noise, as is one the noise stage
 removed, unless it lies on a modelled surface: a
 grazing floor or a sparse far wall can fail the neighbourhood test and still
 be exactly where the model says a surface is (within a quarter of the tolerance).
+
+Floor and ceiling are judged along the beam, where range noise is: a return is
+on them when its range agrees with the range at which its beam meets them. Seen
+at a grazing angle that is a far thinner band in height than the tolerance, so
+the foot of a chair or a desk panel standing on the floor is clutter, not floor,
+and a return hanging between two beams' footprints on a grazing floor is not
+taken back as floor. The scanner stands at the frame's origin (model.py), so a
+point's height over its range is the sine of its beam's angle to them.
 """
 from __future__ import annotations
 
@@ -16,8 +24,17 @@ from . import geometry2d as g2
 from .model import CEILING, CLUTTER, COLUMN, FLOOR, NOISE, WALL, RoomModel
 
 
+HORIZONTAL_SLACK = 0.01  # m: how flat floors and ceilings are, and how well the model places them
+
+
 def surface_tolerance(ranges, base=0.035, per_metre=0.006) -> np.ndarray:
     return base + per_metre * np.asarray(ranges)
+
+
+def horizontal_band(points, ranges, tol) -> np.ndarray:
+    """Height band around a floor or ceiling within which a point's range agrees with where its beam meets it."""
+    grazing = np.abs(np.asarray(points)[:, 2]) / np.maximum(np.asarray(ranges), 1e-9)
+    return np.minimum(tol, HORIZONTAL_SLACK + tol * grazing)
 
 
 def label_points(points, ranges, keep, model: RoomModel) -> np.ndarray:
@@ -29,9 +46,11 @@ def label_points(points, ranges, keep, model: RoomModel) -> np.ndarray:
     top = model.floor_z + model.ceiling_heights(xy)
     # Near a step between ceiling levels the higher level may still be seen.
     roof = np.where(_near_step(model, xy), model.floor_z + model.height, top)
+    band = horizontal_band(pts, ranges, tol)
     distances = {
-        FLOOR: np.abs(z - model.floor_z),
-        CEILING: np.minimum.reduce([np.abs(z - top), np.abs(z - roof), _step_distance(model, xy, z, tol)]),
+        FLOOR: _within(np.abs(z - model.floor_z), band),
+        CEILING: np.minimum(_within(np.minimum(np.abs(z - top), np.abs(z - roof)), band),
+                            _step_distance(model, xy, z, tol)),
         WALL: np.where(z < top + tol, d_wall, np.inf),
         COLUMN: _column_distance(model, xy),
     }
@@ -43,6 +62,10 @@ def label_points(points, ranges, keep, model: RoomModel) -> np.ndarray:
     removed = ~np.asarray(keep, bool) & (closest > tol / 4)
     labels[beyond | removed] = NOISE
     return labels
+
+
+def _within(distance, band) -> np.ndarray:
+    return np.where(distance <= band, distance, np.inf)
 
 
 def _near_step(model, xy, reach=0.3) -> np.ndarray:

@@ -24,7 +24,7 @@ from .labels import label_points, structure_mask
 from .levelling import level
 from .model import CLUTTER, NOISE, RoomModel
 from .modelling import ModellingResult, model_room
-from .normals import estimate_normals
+from .normals import estimate_normals, estimate_normals_beside
 from .registration import RegistrationResult, register_halves
 from .surfacing import SurfacingResult, remove_clutter
 
@@ -98,12 +98,15 @@ class Pipeline:
         rng = np.random.default_rng(self.params.seed)
         share = self.params.model_points / max(len(self.source), 1)
         for scan in self.scans:
-            keep = noise_stage.remove_noise(scan.points, method=self.params.noise_method).keep
+            noise = noise_stage.remove_noise(scan.points, method=self.params.noise_method)
+            keep = noise.keep
             if np.count_nonzero(keep) < 100:
                 raise PipelineError(f"{scan.path}: only {np.count_nonzero(keep)} points left after noise removal")
             sample = keep & (rng.random(len(keep)) < share) if share < 1 else keep
             picked = scan.points[sample]
-            normals = estimate_normals(picked)
+            # The noise stage has found the beams beside every point: the same normals, without a second search.
+            normals = (estimate_normals(picked) if noise.beside is None
+                       else estimate_normals_beside(scan.points, noise.beside, sample))
             lev = level(picked, normals)
             all_normals = np.zeros_like(scan.points)
             all_normals[sample] = normals @ lev.rotation.T
