@@ -40,11 +40,11 @@ class WallBand:
         return (z > bottom) & (z < top)
 
 
-# First above most furniture and under any soffit. Where that gives no closed footprint
-# (wide openings below door height show the walls of the rooms beyond), between the
-# door heads and the main ceiling, where lintels close the openings; beams and soffit
-# faces there lie inside the room and the farthest-line rule passes over them.
+# Above most furniture and under any soffit; and between the door heads and the main
+# ceiling, where lintels close wide openings whose rooms beyond show their walls lower
+# down. Each band that closes a footprint offers it; the ceiling seen over it decides.
 WALL_BANDS = (WallBand("above furniture", 1.25, 0.10), WallBand("above doors", 2.0, 0.08, under_highest=True))
+CLEARLY_WORSE = 0.2  # the first band's footprint gives way when its ceiling evidence is a fifth below the best
 # Walls are refitted over their whole height above furniture: radiators, cabinets and
 # skirting boards in front of a wall would pull its line into the room.
 WALL_REFIT = WallBand("refit", 1.25, 0.05, under_highest=True)
@@ -54,7 +54,8 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
                wall_bands=WALL_BANDS) -> ModellingResult:
     """Room model from levelled points (scanner at the origin) and their normals.
 
-    Walls are found in the first of `wall_bands` that gives a closed footprint.
+    Walls are found in each of `wall_bands`; the first band's closed footprint is the room
+    unless another band's is clearly better covered by the ceiling seen over it.
     With an `envelope` (the surfacing stage's detection), its walls are refitted
     to these points instead of being found again.
     """
@@ -76,17 +77,22 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
         far = np.linalg.norm(xy, axis=1) > 0.5
         coverage = angular_coverage(xy[far])
         partial = not coverage.full
+        overhead = xy[horizontal & (z > floor_z + 1.8)]
+        found = []
         for wall_band in wall_bands:
             band = vertical & wall_band.mask(z, floor_z, levels)
             lines = detect_lines(xy[band], facing[band])
             corners, edge_lines = _footprint(lines, xy, coverage)
-            band_used = wall_band.name
             if corners is not None:
-                break
-        else:
+                found.append((_ceiling_evidence(corners, overhead), wall_band.name, lines, corners, edge_lines))
+        if not found:
             raise PipelineError(f"no closed footprint: found {len(lines)} wall lines, too few around the scanner")
+        # The first band holds unless another's footprint is clearly better covered by ceiling.
+        best = max(f[0] for f in found)
+        _, band_used, lines, corners, edge_lines = next(f for f in found if f[0] >= best - CLEARLY_WORSE * abs(best))
     fit = vertical & WALL_REFIT.mask(z, floor_z, levels)
     corners, lines = refine_walls(corners, edge_lines, lines, xy[fit])
+    corners, edge_lines = _simplified(corners, edge_lines, lines)
     horizontal_above = horizontal & (z > floor_z + 1.8) & g2.point_in_polygon(xy, corners)
     levels = detect_levels(z[horizontal_above], floor_z) or levels
     ceilings = ceiling_regions(corners, levels, xy[horizontal_above], z[horizontal_above] - floor_z)
@@ -118,6 +124,46 @@ def _footprint(lines, xy, coverage, attempts=6):
             break
         lines.pop(used[0])
     return None, None
+
+
+def _simplified(corners, edge_lines, lines, tol=0.02):
+    """Drop a corner that repeats the one before it, or that lies on the straight line
+    through its neighbours (one wall found as two lines); the longer-supported line stays."""
+    corners, edge_lines = list(corners), list(edge_lines)
+    k = 0
+    while k < len(corners) and len(corners) > 3:
+        n = len(corners)
+        before, here, after = corners[k - 1], corners[k], corners[(k + 1) % n]
+        if np.linalg.norm(after - here) < tol:
+            del corners[(k + 1) % n]
+            del edge_lines[k]
+            continue
+        if g2.distance_to_segment(here[None], before, after)[0] < tol:
+            kept = max(edge_lines[k - 1], edge_lines[k], key=lambda e: lines[e].support if e >= 0 else -1)
+            edge_lines[k - 1] = kept
+            del corners[k]
+            del edge_lines[k]
+            continue
+        k += 1
+    return np.array(corners), edge_lines
+
+
+def _ceiling_evidence(corners, overhead, cell=0.25) -> int:
+    """Cells of the footprint where the ceiling was seen, less those where it was not.
+
+    A room's ceiling is seen all over it, up to its walls. A footprint that takes in
+    the room next door through an opening takes in the strip behind the lintel too,
+    which the scanner cannot see; one that stops short of a wall leaves seen ceiling out.
+    """
+    lo, hi = corners.min(axis=0), corners.max(axis=0)
+    gx, gy = np.meshgrid(np.arange(lo[0] + cell / 2, hi[0], cell), np.arange(lo[1] + cell / 2, hi[1], cell))
+    centres = np.column_stack([gx.ravel(), gy.ravel()])
+    inside = g2.point_in_polygon(centres, corners)
+    seen = np.zeros(len(centres), bool)
+    ij = np.floor((overhead - lo) / cell).astype(int)
+    ok = (ij >= 0).all(axis=1) & (ij[:, 0] < gx.shape[1]) & (ij[:, 1] < gx.shape[0])
+    seen[ij[ok, 1] * gx.shape[1] + ij[ok, 0]] = True
+    return int(np.count_nonzero(inside & seen)) - int(np.count_nonzero(inside & ~seen))
 
 
 def _plausible(corners, xy, margin=1.0) -> bool:

@@ -340,6 +340,8 @@ def refine_walls(corners, edge_lines, lines, xy, iterations=2):
                 continue
             a, b = corners[k], corners[(k + 1) % n]
             length = np.linalg.norm(b - a)
+            if length < 0.1:  # a corner step too short to refit a wall to
+                continue
             t = (xy - a) @ ((b - a) / length)
             near = np.abs(lines[li].distance(xy)) < tol
             along = (t > 0.05) & (t < length - 0.05)
@@ -366,7 +368,7 @@ def square_walls(lines, used, angle_deg=1.5, lean_deg=1.0, min_share=0.4) -> lis
     free = sorted(used, key=lambda i: -lines[i].support)
     while free:
         lead = free[0]
-        group = [i for i in free if abs(_quarter_turn(angle[i] - angle[lead])) < np.radians(angle_deg)]
+        group = [lead] + [i for i in free[1:] if abs(_quarter_turn(angle[i] - angle[lead])) < np.radians(angle_deg)]
         free = [i for i in free if i not in group]
         while len(group) >= 2:
             faces = {i: lines[i] for i in group}
