@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/bench_pipeline.py            # both tables
     .venv/bin/python benchmarks/bench_pipeline.py quality    # the quality table only
     .venv/bin/python benchmarks/bench_pipeline.py speed 50000 200000 1000000 5000000
+    .venv/bin/python benchmarks/bench_pipeline.py real [TRIALS]   # the PCL scans, then with 1 % of points dropped
 
 Large scans are simulated once (a denser rig over Room 5, both halves) and
 cached in benchmarks/.cache/. Each size runs in a fresh process so its peak
@@ -148,12 +149,32 @@ def speed_table(sizes):
               f"{r['surfacing']:.2f} | {r['modelling']:.2f} | {r['peak_mb']:.0f} |")
 
 
+REAL = REPO.parent / "shared" / "data" / "real" / "pcl-room-scans"
+
+
+def real_table(trials=9):
+    """The PCL scans as they are, then with 1 % of their points dropped at random (seeds 1..trials)."""
+    print("| scan | points dropped | length m | width m | height m | corners | walls found in |")
+    print("|---|---|---|---|---|---|---|")
+    for name in ("room_scan1", "room_scan2"):
+        scan = read_scan(REAL / f"{name}.pcd")
+        for seed in range(trials + 1):
+            keep = np.random.default_rng(seed).random(len(scan.points)) > 0.01 if seed else np.ones(len(scan.points), bool)
+            pipeline = Pipeline([Scan(scan.points[keep], scan.path, scan.unit, scan.columns, {})])
+            model = pipeline.run_all().model
+            length, width = model.length_width
+            print(f"| {name} | {'none' if not seed else f'1 % (seed {seed})'} | {length:.3f} | {width:.3f} | "
+                  f"{model.height:.3f} | {len(model.footprint)} | {pipeline.surfacing.figures['walls_found_in']} |")
+
+
 if __name__ == "__main__":
     args = sys.argv[1:]
     if args and args[0] == "_speed_one":
         print(json.dumps(speed_one(int(args[1]))))
     elif args and args[0] == "quality":
         quality_table()
+    elif args and args[0] == "real":
+        real_table(*(int(a) for a in args[1:2]))
     elif args and args[0] == "speed":
         speed_table([int(a) for a in args[1:]] or [50_000, 200_000, 1_000_000, 5_000_000])
     else:
