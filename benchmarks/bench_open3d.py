@@ -318,22 +318,12 @@ def quality_table(levelled: bool):
 def speed_one(points: int) -> dict:
     halves = [np.load(p) for p in bench.big_scan(points)]
     res = run_baseline(halves)
-    return {"points": sum(len(h) for h in halves), "peak_mb": bench.peak_mb(), **res.timings}
+    timings = dict(res.timings, total_s=res.timings["total"])
+    return {"points": sum(len(h) for h in halves), "peak_mb": bench.peak_mb(), **timings}
 
 
 def speed_table(sizes):
-    print("| points | total s | outlier removal s | ICP s | RANSAC planes s | footprint s | peak MB |")
-    print("|---|---|---|---|---|---|---|")
-    for n in sizes:
-        bench.big_scan(n)  # simulate outside the timed child
-        out = subprocess.run([sys.executable, __file__, "_speed_one", str(n)], capture_output=True, text=True)
-        if out.returncode:
-            print(f"| {n} | failed: {out.stderr.strip().splitlines()[-1]} |")
-            continue
-        r = json.loads(out.stdout)
-        print(f"| {r['points']:,} | {r['total']:.2f} | {r['noise']:.2f} | {r['registration']:.2f} | "
-              f"{r['surfacing']:.2f} | {r['modelling']:.2f} | {r['peak_mb']:.0f} |")
-
+    bench.speed_table(sizes, __file__, ("outlier removal", "ICP", "RANSAC planes", "footprint"))
 
 # -- Ball pivoting --------------------------------------------------------------------------
 def ball_pivoting_one():

@@ -135,18 +135,23 @@ def speed_one(points: int) -> dict:
             **{k: t.get(k, 0.0) for k in ("noise", "registration", "surfacing", "modelling")}}
 
 
-def speed_table(sizes):
-    print("| points | total s | noise+levelling s | registration s | surfacing s | modelling s | peak MB |")
-    print("|---|---|---|---|---|---|---|")
+STAGES = ("noise", "registration", "surfacing", "modelling")
+
+
+def speed_table(sizes, script=__file__, stage_names=("noise+levelling", "registration", "surfacing", "modelling")):
+    """One row per size, each measured by `script _speed_one N` in a fresh process; the child
+    prints {"points", "total_s", "peak_mb", and a time per entry of STAGES}."""
+    print("| points | total s | " + " | ".join(f"{name} s" for name in stage_names) + " | peak MB |")
+    print("|---|---|" + "---|" * len(stage_names) + "---|")
     for n in sizes:
         big_scan(n)  # simulate outside the timed child
-        out = subprocess.run([sys.executable, __file__, "_speed_one", str(n)], capture_output=True, text=True)
+        out = subprocess.run([sys.executable, script, "_speed_one", str(n)], capture_output=True, text=True)
         if out.returncode:
             print(f"| {n} | failed: {out.stderr.strip().splitlines()[-1]} |")
             continue
         r = json.loads(out.stdout)
-        print(f"| {r['points']:,} | {r['total_s']:.2f} | {r['noise']:.2f} | {r['registration']:.2f} | "
-              f"{r['surfacing']:.2f} | {r['modelling']:.2f} | {r['peak_mb']:.0f} |")
+        print(f"| {r['points']:,} | {r['total_s']:.2f} | " + " | ".join(f"{r[k]:.2f}" for k in STAGES)
+              + f" | {r['peak_mb']:.0f} |")
 
 
 REAL = REPO.parent / "shared" / "data" / "real" / "pcl-room-scans"
