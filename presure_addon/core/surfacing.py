@@ -100,7 +100,7 @@ def ball_mesh(points, origin, radius) -> np.ndarray:
 
 
 def remove_clutter(points, normals, floor_z, scan_index=None, origins=((0.0, 0.0, 0.0),), method="structure",
-                   radius=None, shell_share=0.02, mesh_points=30_000) -> SurfacingResult:
+                   radius=None, shell_share=0.02, mesh_points=20_000) -> SurfacingResult:
     """Structure mask over `points`. The `structure` method counts eq. 5.5's triangles on a random
     sample of at most `mesh_points` (a ratio, estimated); `ball_fretting` meshes every point."""
     pts = np.asarray(points, float)
