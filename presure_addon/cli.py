@@ -14,7 +14,7 @@ from .convert import WRITERS, convert_room, parse_formats, rooms_from_paths
 from .core.assessment import check_asbuilt
 from .core.errors import PresureError
 from .core.io import parse_axes
-from .core.noise import METHODS as NOISE_METHODS
+from .core.noise import METHODS as NOISE_METHODS, RANGE_NOISE, check_range_noise
 from .core.pipeline import PipelineParams
 from .core.surfacing import METHODS as CLUTTER_METHODS
 
@@ -37,6 +37,9 @@ def build_parser(prog=None) -> argparse.ArgumentParser:
                       help="as-built length, width, height in metres (a 2D drawing) for the accuracy")
     conv.add_argument("--radius", type=float, help="ball radius rho in metres (default: from the scan)")
     conv.add_argument("--noise-method", default="neighbourhood", choices=NOISE_METHODS)
+    conv.add_argument("--range-noise", nargs=2, type=float, metavar=("A", "B"), default=RANGE_NOISE,
+                      help="the scanner's range noise, sigma = A + B * range, in metres "
+                           f"(default: {RANGE_NOISE[0]} {RANGE_NOISE[1]}, the SICK PLS 101 rig)")
     conv.add_argument("--clutter-method", default="structure", choices=CLUTTER_METHODS)
     conv.add_argument("--formats", default="json,labels", help=f"comma list of: {', '.join(WRITERS)}")
     conv.add_argument("-q", "--quiet", action="store_true")
@@ -56,8 +59,9 @@ def run_convert(args) -> int:
         parse_axes(args.axes)
     if args.asbuilt:
         check_asbuilt(args.asbuilt)
+    check_range_noise(args.range_noise)
     params = PipelineParams(args.noise_method, args.clutter_method, args.radius,
-                            tuple(args.asbuilt) if args.asbuilt else None)
+                            tuple(args.asbuilt) if args.asbuilt else None, range_noise=tuple(args.range_noise))
     rooms = rooms_from_paths(args.scans, args.each, args.name)
     failed = 0
     for room in rooms:

@@ -51,6 +51,17 @@ def test_each_stage_in_order_adds_its_own_result(sample_scans, capfd):
     assert "accuracy" in capfd.readouterr().out
 
 
+def test_the_scanners_range_noise_is_a_panel_setting(sample_scans):
+    room = import_room(sample_scans["room1"])
+    settings = bpy.context.scene.presure
+    clean = []
+    for base, per_metre in ((0.005, 0.0015), (0.02, 0.006)):
+        settings.range_noise_base, settings.range_noise_per_metre = base, per_metre
+        bpy.ops.presure.remove_noise()
+        clean.append(stages.stored_figures(room, "noise")["clean"])
+    assert clean[1] > clean[0]  # a noisier scanner: more returns within its noise of their surface
+
+
 def test_run_all_on_two_halves(sample_scans):
     room = import_room(sample_scans["room4"])
     assert bpy.ops.presure.run_all() == {"FINISHED"}

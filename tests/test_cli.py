@@ -114,11 +114,24 @@ def test_a_second_scan_from_another_room_is_refused(tmp_path):
     (["--asbuilt", "0", "3", "2.7"], "as-built length"),
     (["--axes", "x,x,z"], "axes"),
     (["--radius", "-2"], "radius"),
+    (["--range-noise", "0", "0.003"], "range noise"),
+    (["--range-noise", "0.01", "5"], "range noise"),
 ])
 def test_bad_parameters_are_refused_in_one_line(tmp_path, args, message):
     out = run("convert", SAMPLES / "room1_a.txt", "-o", tmp_path / "out", *args)
     assert out.returncode != 0
     assert message in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
+
+
+def test_range_noise_sets_what_the_noise_stage_tolerates(tmp_path):
+    """A scanner quoted as noisier keeps more of the returns that stray from their surface."""
+    kept = {}
+    for a, b in (("0.005", "0.0015"), ("0.02", "0.006")):
+        out = run("convert", SAMPLES / "room4_a.txt", SAMPLES / "room4_b.txt", "-o", tmp_path / a,
+                  "--range-noise", a, b)
+        assert out.returncode == 0, out.stderr
+        kept[a] = json.loads((tmp_path / a / "room4.report.json").read_text())["points"]["clean"]
+    assert kept["0.02"] > kept["0.005"]
 
 
 def test_axes_mapping_reads_a_scan_recorded_in_the_sensor_frame(tmp_path):

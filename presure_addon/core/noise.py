@@ -55,6 +55,9 @@ from .errors import ParameterError
 from .normals import angular_neighbours
 
 METHODS = ("neighbourhood", "histogram")
+# Range sigma a + b * range (m) of the thesis rig's SICK PLS 101 (+-50 mm at its working ranges,
+# Table 4.4); a scanner with another specification sets its own.
+RANGE_NOISE = (0.010, 0.003)
 
 # Thresholds, in range-noise sigmas unless said otherwise.
 MEETS = 3.0  # a run of beams, or a point's own plane, meets the point within this
@@ -90,19 +93,27 @@ class NoiseResult:
         return figures
 
 
+def check_range_noise(range_noise) -> None:
+    """sigma = a + b * range: a in (0, 1] metres, b in [0, 0.1] metres per metre."""
+    values = tuple(range_noise)
+    if len(values) != 2 or not 0 < values[0] <= 1.0 or not 0 <= values[1] <= 0.1:
+        raise ParameterError(f"range noise is sigma = a + b * range with 0 < a <= 1 m and 0 <= b <= 0.1 "
+                             f"(got {' '.join(str(v) for v in values)})")
+
+
 def percent_removed(keep) -> float:
     """Eq. 5.3-5.4: (raw - clean) / raw * 100."""
     return 100.0 * (1.0 - np.count_nonzero(keep) / max(len(keep), 1))
 
 
-def remove_noise(points, origin=(0.0, 0.0, 0.0), method="neighbourhood", k=10, range_noise=(0.010, 0.003),
+def remove_noise(points, origin=(0.0, 0.0, 0.0), method="neighbourhood", k=10, range_noise=RANGE_NOISE,
                  cell=0.25) -> NoiseResult:
     """Clean one scan seen from `origin`; `range_noise` (a, b): the scanner's sigma = a + b * range metres."""
     pts = np.asarray(points, float)
     if method == "neighbourhood":
-        if k < SECTORS or len(range_noise) != 2 or range_noise[0] <= 0 or range_noise[1] < 0:
-            raise ParameterError(f"neighbourhood noise removal needs k >= {SECTORS} neighbours and a range noise "
-                                 f"a + b * range with a > 0, b >= 0 (got k={k}, range_noise={range_noise})")
+        if k < SECTORS:
+            raise ParameterError(f"neighbourhood noise removal needs k >= {SECTORS} neighbours (got k={k})")
+        check_range_noise(range_noise)
         keep, beside = _neighbourhood(pts - np.asarray(origin, float), k, range_noise)
         return NoiseResult(keep, method, beside=beside)
     if method == "histogram":

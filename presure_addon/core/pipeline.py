@@ -18,6 +18,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from . import noise as noise_stage
+from .noise import RANGE_NOISE
 from .assessment import AssessmentResult, assess
 from .errors import ParameterError, PipelineError
 from .labels import label_points, structure_mask
@@ -37,6 +38,7 @@ class PipelineParams:
     asbuilt: tuple | None = None  # (length, width, height) in metres from a 2D as-built drawing
     model_points: int = 150_000  # the most clean points the fitting stages use
     seed: int = 0  # of that sample
+    range_noise: tuple = RANGE_NOISE  # the scanner's range sigma, a + b * range metres
 
 
 @dataclass
@@ -98,7 +100,8 @@ class Pipeline:
         rng = np.random.default_rng(self.params.seed)
         share = self.params.model_points / max(len(self.source), 1)
         for scan in self.scans:
-            noise = noise_stage.remove_noise(scan.points, method=self.params.noise_method)
+            noise = noise_stage.remove_noise(scan.points, method=self.params.noise_method,
+                                             range_noise=self.params.range_noise)
             keep = noise.keep
             if np.count_nonzero(keep) < 100:
                 raise PipelineError(f"{scan.path}: only {np.count_nonzero(keep)} points left after noise removal")

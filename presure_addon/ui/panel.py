@@ -96,11 +96,11 @@ def _stage(stage, operator, *parameters):
 
 CLASSES = (
     _panel("PRESURE_PT_main", "PreSuRe", draw_main, parent=None),
-    _panel("PRESURE_PT_noise", "1  Remove Noise", _stage("noise", ops.PRESURE_OT_remove_noise,
-                                                         "noise_method", "radius")),
+    _panel("PRESURE_PT_noise", "1  Remove Noise", _stage("noise", ops.PRESURE_OT_remove_noise, "noise_method",
+                                                         "range_noise_base", "range_noise_per_metre")),
     _panel("PRESURE_PT_registration", "2  Register Halves", _stage("registration", ops.PRESURE_OT_register_halves)),
     _panel("PRESURE_PT_surfacing", "3  Remove Clutter", _stage("surfacing", ops.PRESURE_OT_remove_clutter,
-                                                              "clutter_method")),
+                                                              "clutter_method", "radius")),
     _panel("PRESURE_PT_modelling", "4  Model Room", draw_model),
     _panel("PRESURE_PT_assessment", "5  Assess", draw_assessment),
     _panel("PRESURE_PT_room_data", "Room Data", draw_room_data, options=("DEFAULT_CLOSED",)),

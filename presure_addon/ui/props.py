@@ -24,8 +24,15 @@ class PRESURE_PG_settings(bpy.types.PropertyGroup):
                           description="The room the stages work on")
     noise_method: EnumProperty(name="Method", items=_items(noise.METHODS, NOISE_DESCRIPTIONS))
     clutter_method: EnumProperty(name="Method", items=_items(surfacing.METHODS, CLUTTER_DESCRIPTIONS))
-    radius: FloatProperty(name="Radius", default=0.0, min=0.0, soft_max=0.5, subtype="DISTANCE", unit="LENGTH",
-                          description="Neighbourhood radius for the point stages; 0 = from the point spacing")
+    range_noise_base: FloatProperty(name="Range Noise", default=noise.RANGE_NOISE[0], min=0.0001, max=1.0,
+                                    subtype="DISTANCE", unit="LENGTH", precision=4,
+                                    description="The scanner's range noise (one sigma) at zero range; "
+                                                "it grows by Per Metre with each metre of range")
+    range_noise_per_metre: FloatProperty(name="Per Metre", default=noise.RANGE_NOISE[1], min=0.0, max=0.1,
+                                         precision=4, description="Growth of the range noise per metre of range")
+    radius: FloatProperty(name="Ball Radius", default=0.0, min=0.0, soft_max=0.5, subtype="DISTANCE", unit="LENGTH",
+                          description="Ball radius rho of ball fretting and of the eq. 5.5 mesh; "
+                                      "0 = chosen from the point density and the room size")
     use_asbuilt: BoolProperty(name="As-built Dimensions", description="Assess against measured dimensions")
     asbuilt_length: FloatProperty(name="Length", default=0.0, min=0.0, subtype="DISTANCE", unit="LENGTH")
     asbuilt_width: FloatProperty(name="Width", default=0.0, min=0.0, subtype="DISTANCE", unit="LENGTH")
@@ -35,7 +42,8 @@ class PRESURE_PG_settings(bpy.types.PropertyGroup):
         """Keyword arguments of the core's PipelineParams."""
         asbuilt = (self.asbuilt_length, self.asbuilt_width, self.asbuilt_height) if self.use_asbuilt else None
         return {"noise_method": self.noise_method, "clutter_method": self.clutter_method,
-                "radius": self.radius or None, "asbuilt": asbuilt}
+                "radius": self.radius or None, "asbuilt": asbuilt,
+                "range_noise": (self.range_noise_base, self.range_noise_per_metre)}
 
 
 def active_room(context):
