@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib
 import json
 import os
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,12 +30,6 @@ def _write_labels(result: PipelineResult, path: Path, name: str) -> None:
     np.savetxt(path, result.labels, fmt="%d")
 
 
-def _write_blend(result: PipelineResult, path: Path, name: str) -> None:
-    blend_writer, console = _blender_module("blend", "blend_writer"), _blender_module("blend", "console")
-    with console.quiet_console():
-        blend_writer.write_blend(result, path, name)
-
-
 def _blender_module(fmt, module):
     """presure_addon.blender.`module`, imported only when a Blender format is asked for."""
     try:
@@ -43,23 +38,34 @@ def _blender_module(fmt, module):
         raise ParameterError(f"--formats {fmt} needs Blender or the bpy module ({err})") from None
 
 
-def _write_glb(result: PipelineResult, path: Path, name: str) -> None:
-    blend_writer, export_gltf = _blender_module("glb", "blend_writer"), _blender_module("glb", "export_gltf")
-    console = _blender_module("glb", "console")
+@contextmanager
+def _blender_file(fmt):
+    """An empty factory-settings Blender file to build in, Blender's console chatter kept quiet."""
+    console = _blender_module(fmt, "console")
     import bpy
     with console.quiet_console():
         bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
-        export_gltf.export_room_gltf(blend_writer.build_room(result, name, bpy.context.scene), path)
+        yield bpy.context.scene
+
+
+def _write_blend(result: PipelineResult, path: Path, name: str) -> None:
+    blend_writer, console = _blender_module("blend", "blend_writer"), _blender_module("blend", "console")
+    with console.quiet_console():  # write_blend starts its own empty file
+        blend_writer.write_blend(result, path, name)
+
+
+def _write_glb(result: PipelineResult, path: Path, name: str) -> None:
+    blend_writer, export_gltf = _blender_module("glb", "blend_writer"), _blender_module("glb", "export_gltf")
+    with _blender_file("glb") as scene:
+        export_gltf.export_room_gltf(blend_writer.build_room(result, name, scene), path)
 
 
 def _render_writer(view):
     def write(result: PipelineResult, path: Path, name: str) -> None:
         render, linked_model = _blender_module("png", "render"), _blender_module("png", "linked_model")
-        rooms, console = _blender_module("png", "room"), _blender_module("png", "console")
-        import bpy
-        with console.quiet_console():
-            bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
-            room = rooms.new_room(name, bpy.context.scene.collection)
+        rooms = _blender_module("png", "room")
+        with _blender_file("png") as scene:
+            room = rooms.new_room(name, scene.collection)
             linked_model.build_model(room, result.model)
             render.render_room(room, path, view)
     return write

@@ -6,12 +6,11 @@ dimension objects. Written to a temporary file and renamed, so a failure
 leaves no half-written .blend behind.
 """
 import os
-from pathlib import Path
 
 import bpy
 import numpy as np
 
-from ..core.errors import PresureError
+from ..export.staging import staged
 from ..core.model import FLOOR
 from . import figures, linked_model, measure, stages
 from . import room as rooms
@@ -20,16 +19,10 @@ from .points import point_object
 
 def write_blend(result, path, name):
     """Build `result` (a core PipelineResult) as room `name` in a fresh file and save it to `path`."""
-    path = Path(path)
     bpy.ops.wm.read_homefile(use_factory_startup=True, use_empty=True)
     build_room(result, name, bpy.context.scene)
-    partial = path.with_name(path.name + ".part.blend")
-    try:
+    with staged(path, "write the .blend file") as partial:
         bpy.ops.wm.save_as_mainfile(filepath=str(partial), copy=True, check_existing=False)
-        os.replace(partial, path)
-    except (RuntimeError, OSError) as err:
-        partial.unlink(missing_ok=True)
-        raise PresureError(f"{path}: cannot write the .blend file: {err}") from None
 
 
 def build_room(result, name, scene):

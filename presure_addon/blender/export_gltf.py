@@ -9,13 +9,11 @@ display meshes stay out. Hooks are applied (export_apply) so edited corners
 export where they were moved; glTF is +Y up, so Blender (x, y, z) becomes
 (x, z, -y).
 """
-import os
-from pathlib import Path
 
 import bpy
 import numpy as np
 
-from ..core.errors import PresureError
+from ..export.staging import staged
 from ..core.model import NOISE
 from . import room as rooms
 from .points import read_attribute, read_points
@@ -26,23 +24,18 @@ POINTS_NAME = "points"
 
 def export_room_gltf(room, path, *, with_points=True):
     """Write `room` (a room empty) to `path` (.glb) through a temporary file, renamed when complete."""
-    path = Path(path)
-    partial = path.with_name(f".{path.stem}.partial.glb")
     cloud = _clean_point_mesh(room) if with_points else None
     chosen = [room] + rooms.parts(room, "presure_label") + ([cloud] if cloud else [])
     selected = [obj for obj in bpy.context.view_layer.objects if obj.select_get()]
     try:
-        _select(chosen)
-        result = bpy.ops.export_scene.gltf(
-            filepath=str(partial), export_format="GLB", use_selection=True, export_extras=True,
-            export_apply=True, export_yup=True, use_mesh_vertices=True, export_materials="EXPORT",
-            export_animations=False)
-        if "FINISHED" not in result:
-            raise RuntimeError(f"exporter returned {result}")
-        os.replace(partial, path)
-    except (RuntimeError, OSError) as err:
-        partial.unlink(missing_ok=True)
-        raise PresureError(f"{path}: cannot write the glTF file: {err}") from None
+        with staged(path, "write the glTF file") as partial:
+            _select(chosen)
+            result = bpy.ops.export_scene.gltf(
+                filepath=str(partial), export_format="GLB", use_selection=True, export_extras=True,
+                export_apply=True, export_yup=True, use_mesh_vertices=True, export_materials="EXPORT",
+                export_animations=False)
+            if "FINISHED" not in result:
+                raise RuntimeError(f"exporter returned {result}")
     finally:
         if cloud is not None:
             rooms.remove_objects([cloud])

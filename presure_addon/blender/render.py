@@ -10,8 +10,6 @@ Surfaces are coloured by label with the shared label materials, and a legend
 (swatch + text objects parented to the camera) is drawn into the image. The
 camera, legend and settings are temporary: the scene is as it was afterwards.
 """
-import os
-from pathlib import Path
 
 import bpy
 import numpy as np
@@ -19,6 +17,7 @@ from mathutils import Vector
 
 from ..core import geometry2d as g2
 from ..core.errors import PresureError
+from ..export.staging import staged
 from . import materials
 from . import room as rooms
 
@@ -31,8 +30,6 @@ def render_room(room, path, view="cutaway", resolution=(640, 480)):
     """Render `room` to the PNG `path` (through a temporary file, renamed when complete)."""
     if view not in VIEWS:
         raise PresureError(f"unknown view {view!r}; available: {', '.join(VIEWS)}")
-    path = Path(path)
-    partial = path.with_name(f".{path.stem}.partial.png")
     scene = bpy.context.scene
     surfaces = rooms.parts(room, "presure_label")
     if not surfaces:
@@ -45,13 +42,9 @@ def render_room(room, path, view="cutaway", resolution=(640, 480)):
         labels = sorted({s["presure_label"] for s in surfaces} - ({"ceiling"} if view == "cutaway" else set()),
                         key=materials.SLOTS.index)
         stage.legend(camera, labels)
-        try:
+        with staged(path, f"render the {view} view") as partial:
             bpy.ops.render.render()
             bpy.data.images["Render Result"].save_render(str(partial), scene=scene)
-            os.replace(partial, path)
-        except (RuntimeError, OSError) as err:
-            partial.unlink(missing_ok=True)
-            raise PresureError(f"{path}: cannot render the {view} view: {err}") from None
 
 
 def _camera_pose(room, view):

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -50,6 +51,15 @@ CLEARLY_WORSE = 0.2  # the first band's footprint gives way when its ceiling evi
 WALL_REFIT = WallBand("refit", 1.25, 0.05, under_highest=True)
 
 
+class _Candidate(NamedTuple):
+    """A footprint one wall band closed, and the ceiling evidence over it."""
+    evidence: int
+    band: str
+    lines: list
+    corners: np.ndarray
+    edge_lines: list
+
+
 def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
                wall_bands=WALL_BANDS) -> ModellingResult:
     """Room model from levelled points (scanner at the origin) and their normals.
@@ -63,6 +73,7 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
     xy, z = pts[:, :2], pts[:, 2]
     nz = np.abs(nrm[:, 2])
     vertical, horizontal = nz < VERTICAL_NZ, nz > HORIZONTAL_NZ
+    overhead = horizontal & (z > floor_z + 1.8)  # ceilings, not table tops
     facing = plan_normals(nrm)
     levels = detect_levels(z[horizontal], floor_z)
     if not levels:
@@ -77,23 +88,24 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
         far = np.linalg.norm(xy, axis=1) > 0.5
         coverage = angular_coverage(xy[far])
         partial = not coverage.full
-        overhead = xy[horizontal & (z > floor_z + 1.8)]
         found = []
         for wall_band in wall_bands:
             band = vertical & wall_band.mask(z, floor_z, levels)
             lines = detect_lines(xy[band], facing[band])
             corners, edge_lines = _footprint(lines, xy, coverage)
             if corners is not None:
-                found.append((_ceiling_evidence(corners, overhead), wall_band.name, lines, corners, edge_lines))
+                found.append(_Candidate(_ceiling_evidence(corners, xy[overhead]), wall_band.name, lines, corners,
+                                        edge_lines))
         if not found:
             raise PipelineError(f"no closed footprint: found {len(lines)} wall lines, too few around the scanner")
         # The first band holds unless another's footprint is clearly better covered by ceiling.
-        best = max(f[0] for f in found)
-        _, band_used, lines, corners, edge_lines = next(f for f in found if f[0] >= best - CLEARLY_WORSE * abs(best))
+        best = max(c.evidence for c in found)
+        chosen = next(c for c in found if c.evidence >= best - CLEARLY_WORSE * abs(best))
+        band_used, lines, corners, edge_lines = chosen.band, chosen.lines, chosen.corners, chosen.edge_lines
     fit = vertical & WALL_REFIT.mask(z, floor_z, levels)
     corners, lines = refine_walls(corners, edge_lines, lines, xy[fit])
     corners, edge_lines = _simplified(corners, edge_lines, lines)
-    horizontal_above = horizontal & (z > floor_z + 1.8) & g2.point_in_polygon(xy, corners)
+    horizontal_above = overhead & g2.point_in_polygon(xy, corners)
     levels = detect_levels(z[horizontal_above], floor_z) or levels
     ceilings = ceiling_regions(corners, levels, xy[horizontal_above], z[horizontal_above] - floor_z)
     model = RoomModel(corners, floor_z, ceilings, partial=partial)

@@ -11,11 +11,12 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 
-def angular_neighbours(points, origin, k) -> np.ndarray:
-    """Indices (N, k+1) of the k nearest beams in direction from `origin` (first column: the point)."""
+def angular_neighbours(points, origin, k, rows=None) -> np.ndarray:
+    """Indices (N, k+1) of the k nearest beams in direction from `origin` (first column: the point),
+    for every point or only for `rows`."""
     rel = np.asarray(points, float) - origin
     dirs = rel / np.maximum(np.linalg.norm(rel, axis=1), 1e-9)[:, None]
-    _, idx = cKDTree(dirs).query(dirs, k=min(k + 1, len(rel)), workers=-1)
+    _, idx = cKDTree(dirs).query(dirs if rows is None else dirs[rows], k=min(k + 1, len(rel)), workers=-1)
     return idx
 
 
@@ -43,9 +44,7 @@ def estimate_normals_beside(points, beside, chosen, origin=(0.0, 0.0, 0.0), k=8)
     idx[enough, 1:] = candidates[enough][taken[enough]].reshape(-1, k)
     short = np.flatnonzero(~enough)
     if len(short):
-        rel = pts - origin
-        dirs = rel / np.maximum(np.linalg.norm(rel, axis=1), 1e-9)[:, None]
-        idx[short] = cKDTree(dirs).query(dirs[short], k=k + 1, workers=-1)[1]
+        idx[short] = angular_neighbours(pts, origin, k, short)
     return _pca_normals(pts, idx, origin)
 
 

@@ -7,7 +7,6 @@ read back from the scene. Every file is written to a temporary name beside the
 target and renamed only when complete, so a failed export leaves no half file
 and never touches any file but the one chosen.
 """
-import os
 from pathlib import Path
 
 import bpy
@@ -24,6 +23,7 @@ from ..core.model import Ceiling, Column, RoomModel, Wall
 from ..export.ifc import write_ifc
 from ..export.plan import write_plan
 from ..export.report_html import write_report_html
+from ..export.staging import staged
 from .props import active_room
 
 
@@ -64,18 +64,6 @@ def scene_report(room) -> dict:
 
 def facility_data(room) -> dict:
     return {key: room.get(key, default) for key, default in rooms.FACILITY_DEFAULTS.items()}
-
-
-def staged(path, write):
-    """write(temporary path), then rename it to `path`; on failure remove the temporary file."""
-    path = Path(path)
-    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
-    try:
-        write(partial)
-        os.replace(partial, path)
-    except BaseException:
-        partial.unlink(missing_ok=True)
-        raise
 
 
 class _ExportRoom(ExportHelper):
@@ -120,7 +108,8 @@ class PRESURE_OT_export_ifc(_ExportRoom, bpy.types.Operator):
 
     def export(self, context, room, path):
         model = scene_model(room, context.evaluated_depsgraph_get())
-        staged(path, lambda temp: write_ifc(model, temp, room.name, scene_report(room), facility_data(room)))
+        with staged(path) as temp:
+            write_ifc(model, temp, room.name, scene_report(room), facility_data(room))
 
 
 class PRESURE_OT_export_plan(_ExportRoom, bpy.types.Operator):
@@ -132,7 +121,8 @@ class PRESURE_OT_export_plan(_ExportRoom, bpy.types.Operator):
 
     def export(self, context, room, path):
         model = scene_model(room, context.evaluated_depsgraph_get())
-        staged(path, lambda temp: write_plan(model, temp, room.name))
+        with staged(path) as temp:
+            write_plan(model, temp, room.name)
 
 
 class PRESURE_OT_export_render(_ExportRoom, bpy.types.Operator):
@@ -157,7 +147,8 @@ class PRESURE_OT_export_report(_ExportRoom, bpy.types.Operator):
 
     def export(self, context, room, path):
         report = dict(scene_report(room), room=scene_model(room, context.evaluated_depsgraph_get()).to_dict())
-        staged(path, lambda temp: write_report_html(report, temp, room.name))
+        with staged(path) as temp:
+            write_report_html(report, temp, room.name)
 
 
 def export_menu(self, context):

@@ -1,0 +1,34 @@
+"""Files written through a temporary name beside the target, renamed only when complete.
+
+A failed or interrupted write leaves no half file and never touches an existing
+file at the target.
+"""
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+from pathlib import Path
+
+from ..core.errors import PresureError
+
+
+@contextmanager
+def staged(path, what=None):
+    """Yield the temporary path to write; rename it to `path` when the block completes, remove it if not.
+
+    With `what` ("write the glTF file"), a RuntimeError or OSError becomes a one-line
+    PresureError naming `path`; without it, errors pass through as they are.
+    """
+    path = Path(path)
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
+    try:
+        yield partial
+        os.replace(partial, path)
+    except (RuntimeError, OSError) as err:
+        partial.unlink(missing_ok=True)
+        if what is None:
+            raise
+        raise PresureError(f"{path}: cannot {what}: {err}") from None
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise
