@@ -8,37 +8,49 @@ import pytest
 from conftest import scans_of
 from presure_addon.core.model import NOISE, RoomModel
 from presure_addon.core.pipeline import Pipeline
-from presure_addon.core.simulate.openings import OPENING_ROOMS
+from presure_addon.core.simulate.openings import OPENING_ROOMS, edge_spacing
 from presure_addon.core.simulate.rooms import get_room
 from presure_addon.core.simulate.samples import simulate
+from presure_addon.core.simulate.scanner import RigParams
 
-# What the detector achieves at 1-degree beams on these rooms (benchmarks/bench_openings.py; the issue's target
-# is 3 cm): an edge seen squarely within 3 m is placed to about half a beam's footprint.
-END_CM, HEIGHT_CM = 7.0, 5.5
+# A scan places an edge no closer than its beams sample the wall (edge_spacing, from the rig's nominal steps and
+# the true geometry, not from the detector): the issue's 3 cm holds where beams meet the wall 3 cm apart or less,
+# and an edge is within two spacings anywhere (benchmarks/bench_openings.py: typically within one).
+TARGET_M = 0.03
+SPACINGS = 2.0
+RIGS = {"thesis": RigParams(), "fine": RigParams(pan_steps=281, beam_step_deg=0.5)}  # fine: twice as fine both ways
 
 
 @functools.lru_cache(maxsize=None)
-def converted(name, seed=3):
+def converted(name, seed=3, rig="thesis"):
     room = OPENING_ROOMS[name]() if name in OPENING_ROOMS else get_room(name)
-    sim = simulate(room, seed=seed)
+    sim = simulate(room, seed=seed, rig=RIGS[rig])
     return sim, Pipeline(scans_of(sim)).run_all()
 
 
 def matched(found, truth):
-    """Each true opening with the found one on its wall nearest to it (ends compared in the wall's direction)."""
-    pairs = []
+    """Each true opening with the found one nearest to it, if its ends are within a metre in all: by place, not
+    by wall index (the found footprint may number its walls from another corner)."""
+    pairs, left = [], list(found)
     for t in truth:
-        on_wall = [f for f in found if f.wall == t.wall]
-        if on_wall:
-            f = min(on_wall, key=lambda f: np.linalg.norm(f.start - t.start) + np.linalg.norm(f.end - t.end))
-            pairs.append((t, f))
+        if left:
+            f = min(left, key=lambda f: np.linalg.norm(f.start - t.start) + np.linalg.norm(f.end - t.end))
+            if np.linalg.norm(f.start - t.start) + np.linalg.norm(f.end - t.end) <= 1.0:
+                pairs.append((t, f))
+                left.remove(f)
     return pairs
+
+
+def resolvable(sim, rig="thesis"):
+    """The true openings whose ends the rig's beams meet at most 30 cm apart (the smallest opening side)."""
+    return [t for t in sim.truth.openings
+            if max(edge_spacing(sim.truth, t, RIGS[rig])[e] for e in ("start", "end")) <= 0.3]
 
 
 @pytest.mark.parametrize("name", ["glass_office", "partial_lab", "room1", "room4", "room5"])
 def test_every_opening_found_once_with_its_kind(name):
     sim, result = converted(name)
-    truth, found = sim.truth.openings, result.model.openings
+    truth, found = resolvable(sim), result.model.openings
     pairs = matched(found, truth)
     assert len(pairs) == len(truth) == len(found)  # every opening, no spurious ones (furniture, unseen stretches)
     assert len({id(f) for _, f in pairs}) == len(found)
@@ -46,18 +58,54 @@ def test_every_opening_found_once_with_its_kind(name):
         assert f.kind == t.kind, (t, f)
 
 
-# glass_office: with the registration from every shared wall line (closer to the true turn, 0.05 deg
-# against 0.14 deg before), its first window's sill comes at 1.33 m (truth 0.95 m): the sill is the
-# lowest beam through the opening, and the desk before it hides the lower part from this station.
-GRAZED_SILL = pytest.mark.xfail(strict=True, reason="glass_office's first window: its sill is hidden by a desk")
-
-
-@pytest.mark.parametrize("name", [pytest.param("glass_office", marks=GRAZED_SILL), "room1", "room4"])
-def test_opening_ends_sill_and_head_within_the_targets(name):
-    sim, result = converted(name)
+def seen_edge_errors(name, rig):
+    """(edge, error, true spacing) of every edge the detector says it saw, over the true openings it found."""
+    sim, result = converted(name, rig=rig)
+    rows = []
     for t, f in matched(result.model.openings, sim.truth.openings):
-        assert np.linalg.norm(f.start - t.start) * 100 < END_CM and np.linalg.norm(f.end - t.end) * 100 < END_CM
-        assert abs(f.sill - t.sill) * 100 < HEIGHT_CM and abs(f.head - t.head) * 100 < HEIGHT_CM, (t, f)
+        spacing = edge_spacing(sim.truth, t, RIGS[rig])
+        errors = {"start": np.linalg.norm(f.start - t.start), "end": np.linalg.norm(f.end - t.end),
+                  "sill": abs(f.sill - t.sill), "head": abs(f.head - t.head)}
+        rows += [(edge, errors[edge], spacing[edge]) for edge in errors
+                 if edge not in f.unseen and not (edge == "sill" and t.kind == "door")]
+    return rows
+
+
+@pytest.mark.parametrize("rig", RIGS)
+@pytest.mark.parametrize("name", ["glass_office", "partial_lab", "room1", "room3", "room4", "room5"])
+def test_seen_edges_within_3_cm_or_two_beam_spacings(name, rig):
+    rows = seen_edge_errors(name, rig)
+    assert len(rows) >= 6
+    for edge, error, spacing in rows:
+        assert error <= max(TARGET_M, SPACINGS * spacing), (edge, error, spacing)
+
+
+def test_a_finer_rig_places_the_near_edges_within_3_cm():
+    # room4's station sees every wall within 4.5 m; at half a degree its beams meet them at most 6 cm apart
+    rows = seen_edge_errors("room4", "fine")
+    near = [error for _, error, spacing in rows if spacing <= 2 * TARGET_M]
+    assert len(near) >= 0.8 * len(rows) and max(near) <= TARGET_M
+
+
+def test_an_edge_hidden_behind_furniture_is_reported_unseen_and_reached():
+    sim, result = converted("glass_office")
+    # the desk and chair before the first window hide the wall below its sill from the station
+    (t, f), = [(t, f) for t, f in matched(result.model.openings, sim.truth.openings)
+               if t.wall == 0 and t.kind == "window" and t.sill > 0.9]
+    assert "sill" in f.unseen
+    assert abs(f.sill - t.sill) <= 0.05  # the opening reaches at least its lowest open beam
+
+
+def test_stretches_too_coarse_to_tell_are_named_not_guessed():
+    sim, result = converted("room3")
+    # room3's window wall runs 18 m from a station 2.6 m off it: past about 8 m its beams meet it over 30 cm
+    # apart, and the three windows there can't be told from the wall between them
+    far = [t for t in sim.truth.openings if t.kind == "window" and edge_spacing(sim.truth, t, RIGS["thesis"])["start"] > 0.3]
+    assert len(far) == 3
+    assert not [f for f in result.model.openings if any(np.linalg.norm(f.start - t.start) < 1.0 for t in far)]
+    coarse = [w for w in result.report["warnings"] if w["code"] == "openings_unresolved"]
+    assert coarse and all(t.wall == 0 for t in far)
+    assert any(w["message"].startswith("wall 0 from") for w in coarse)
 
 
 def test_glass_doors_and_doors_behind_furniture():
@@ -81,7 +129,8 @@ def test_openings_round_trip_through_the_report():
     room = result.report["room"]
     assert len(room["openings"]) == 3
     for entry in room["openings"]:
-        assert set(entry) == {"kind", "wall", "start", "end", "sill", "head"}
+        assert {"kind", "wall", "start", "end", "sill", "head", "spacing"} <= set(entry) <= {
+            "kind", "wall", "start", "end", "sill", "head", "spacing", "unseen"}
         assert entry["kind"] in ("door", "window") and 0 <= entry["wall"] < len(room["walls"])
     back = RoomModel.from_dict(room)
     assert [o.kind for o in back.openings] == [o["kind"] for o in room["openings"]]

@@ -44,7 +44,11 @@ class Wall:
 @dataclass
 class Opening:
     """A door or window in wall `wall` (index into RoomModel.walls): from plan point `start` to `end` on the
-    wall's line (in the wall's direction), `sill` to `head` metres above the floor. A door's sill is at the floor."""
+    wall's line (in the wall's direction), `sill` to `head` metres above the floor. A door's sill is at the floor.
+
+    A detected opening also carries, per edge, the distance between neighbouring beams where they meet the wall
+    there (`spacing`: the scan places an edge to about that), and the edges it did not see (`unseen`: hidden
+    behind something before the wall, so the opening reaches at least that far)."""
 
     kind: str  # "door" or "window"
     wall: int
@@ -52,6 +56,8 @@ class Opening:
     end: np.ndarray
     sill: float
     head: float
+    spacing: dict[str, float] | None = None  # edge ("start", "end", "sill", "head") -> metres
+    unseen: tuple[str, ...] = ()
 
     @property
     def width(self) -> float:
@@ -63,9 +69,14 @@ class Opening:
 
     def to_dict(self) -> dict:
         """report.json's room.openings entry."""
-        return {"kind": self.kind, "wall": int(self.wall), "start": np.round(self.start, 4).tolist(),
-                "end": np.round(self.end, 4).tolist(), "sill": round(float(self.sill), 4),
-                "head": round(float(self.head), 4)}
+        entry = {"kind": self.kind, "wall": int(self.wall), "start": np.round(self.start, 4).tolist(),
+                 "end": np.round(self.end, 4).tolist(), "sill": round(float(self.sill), 4),
+                 "head": round(float(self.head), 4)}
+        if self.spacing is not None:
+            entry["spacing"] = {edge: round(float(m), 4) for edge, m in self.spacing.items()}
+        if self.unseen:
+            entry["unseen"] = list(self.unseen)
+        return entry
 
 
 @dataclass
@@ -210,7 +221,8 @@ class RoomModel:
             columns=[Column(np.asarray(c, float)) for c in d.get("columns", [])],
             partial=bool(d.get("partial", False)),
             openings=[Opening(o["kind"], int(o["wall"]), np.asarray(o["start"], float), np.asarray(o["end"], float),
-                              float(o["sill"]), float(o["head"])) for o in d.get("openings", [])],
+                              float(o["sill"]), float(o["head"]), o.get("spacing"), tuple(o.get("unseen", ())))
+                      for o in d.get("openings", [])],
         )
 
 

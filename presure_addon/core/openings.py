@@ -6,22 +6,32 @@ or they return nothing at all (glass, and blinds whose escaping beams find
 nothing). Each wall's rectangle (along the wall, floor to the ceiling over it)
 is sampled on a fine grid, and each sample is judged by the beams pointing at
 it from the station, within RADIUS beam spacings in direction space, against
-the number of beams the scan's regular grid of directions puts there: its
-*open share* is the share of those beams that came back from beyond the wall
-or not at all, its *hidden share* the share stopped in front of it
-(furniture, a column: nothing is claimed behind them).
+the number of beams the scan's regular grid of directions puts there (where the
+disc reaches past the edge of a scan's field, as where two half scans meet, the
+part inside it): its *open share* is the share of those beams that came back
+from beyond the wall or not at all, its *hidden share* the share stopped in
+front of it (furniture, a column: nothing is claimed behind them). Where a
+station's beams meet the wall more than MIN_SIZE apart (far along a wall seen
+at a grazing angle) no opening can be told from the wall beside it: those
+stretches count as hidden and are reported, not guessed.
 
 Openings are the connected regions of open samples (hidden samples between
 two open ones are bridged: a chair's back before a window does not split it)
 of at least MIN_SIZE a side and mostly open where seen. Their edges are where
 the open share falls to half the opening's own (a door lets every beam
 through, broken blinds about two thirds), so blurring by the beam spacing
-moves neither; ends, sill and head are the medians of the region's rows and
-columns, so a dropped beam on an edge does not move them. A door is an opening
-whose foot is at the floor, or a tall one of a door's width whose foot is
-hidden with no wall seen below it.
+moves neither; each edge is the median over the rows or columns where it ends
+against wall that was seen. An edge that ends only against something hidden
+(a desk below a sill) was not seen: it is reported `unseen`, placed at the
+farthest the opening was seen to reach. Each edge also carries the spacing of
+the beams on the wall there, which is what the scan can place it to. A door is
+an opening whose foot is at the floor, or a tall one of a door's width whose
+foot is hidden with no wall seen below it.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy import ndimage
@@ -41,14 +51,32 @@ BRIDGE = 0.6  # m, the longest hidden gap bridged inside an opening
 DOOR_SILL = 0.15  # m, an opening's foot this close to the floor is a door's (a threshold, a skirting)
 DOOR_HEAD = 1.9  # m, the lowest door head: a tall opening with its foot hidden is a door ...
 DOOR_WIDTH = 1.2  # m, ... if no wider than a single door
+FIELD_GAP = np.radians(10.0)  # a gap in the bearings this wide is the edge of the scan's field
+EDGE_SEEN = 2  # samples of seen wall beyond an edge that show it was seen ...
+EDGE_LINES = 0.25  # ... on this share of the lines across it at least
 NEIGHBOURS = 16  # at most this many beams within RADIUS spacings, up to 60 degrees from the horizon
 ON_WALL = 3.0  # range sigmas: a return this close to the wall's plane is the wall (skirting, blinds)
 BEYOND = 0.15  # m, and at least ON_WALL sigmas and a beam spacing of range: a return this far past the plane
 #                came through the wall
 
 
-def detect_openings(model: RoomModel, points, source, origins, range_noise=RANGE_NOISE) -> list[Opening]:
-    """Openings of every observed wall of `model`, wall by wall, along each wall.
+@dataclass
+class OpeningsResult:
+    openings: list[Opening]
+    # (wall index, from, to) metres along the wall: stretches its stations see with beams more than MIN_SIZE
+    # apart, where no opening was looked for
+    unresolved: list[tuple[int, float, float]]
+
+    def warnings(self) -> list[dict]:
+        return [{"code": "openings_unresolved",
+                 "message": f"wall {wall} from {a:.2f} m to {b:.2f} m along it: beams meet it more than "
+                            f"{MIN_SIZE * 100:.0f} cm apart there, too coarse to find doors and windows"}
+                for wall, a, b in self.unresolved]
+
+
+def detect_openings(model: RoomModel, points, source, origins, range_noise=RANGE_NOISE) -> OpeningsResult:
+    """Openings of every observed wall of `model`, wall by wall, along each wall, and the stretches of the
+    walls too coarsely sampled to tell.
 
     points (N, 3): every return of every scan (noise included: what lies beyond an
     opening is noise) in SCAN_A's levelled frame; source (N,): the scan of each;
@@ -58,11 +86,13 @@ def detect_openings(model: RoomModel, points, source, origins, range_noise=RANGE
     points, source = np.asarray(points, float), np.asarray(source)
     stations = [_Station(points[source == k], np.asarray(origins[k], float), range_noise)
                 for k in range(len(origins)) if np.any(source == k)]
-    openings = []
+    openings, unresolved = [], []
     for k, wall in enumerate(model.walls):
         if wall.observed:
-            openings += _wall_openings(model, k, stations)
-    return openings
+            found, coarse = _wall_openings(model, k, stations)
+            openings += found
+            unresolved += [(k, a, b) for a, b in coarse]
+    return OpeningsResult(openings, unresolved)
 
 
 class _Station:
@@ -87,17 +117,36 @@ class _Station:
         level = sample[np.abs(sample[:, 2]) < 0.35]
         counts = tree.query_ball_point(level, self.radius, return_length=True)
         self.density = float(np.median(counts * np.sqrt(1 - level[:, 2] ** 2))) / (np.pi * self.radius ** 2)
-        # The scan's coverage: 1-degree bearings with returns within 45 degrees of the horizon (a panned fan's
-        # beams keep their pan as bearing; near the poles the platform's tilt would smear them).
+        # The grid's two steps near the horizon: between the fans in bearing (a servo or turret step) and between
+        # the beams of a fan in elevation, each the median of the neighbour offsets that run that way.
+        _, nearest = tree.query(level, k=5)
+        bearing, elevation = np.arctan2(self.directions[:, 1], self.directions[:, 0]), np.arcsin(self.directions[:, 2])
+        turn = (bearing[nearest[:, 1:]] - bearing[nearest[:, :1]] + np.pi) % (2 * np.pi) - np.pi
+        rise = elevation[nearest[:, 1:]] - elevation[nearest[:, :1]]
+        sideways = np.abs(turn) * np.cos(elevation[nearest[:, :1]]) > np.abs(rise)
+        self.pan_step = float(np.median(np.abs(turn[sideways]))) if sideways.any() else self.step
+        self.beam_step = float(np.median(np.abs(rise[~sideways]))) if (~sideways).any() else self.step
+        # The scan's field in azimuth: an arc (a panned fan sweeps a half turn; a modern scanner the whole turn),
+        # found as the complement of the widest gap between the bearings of its beams within 45 degrees of
+        # the horizon (near the poles the platform's tilt smears the bearings).
         low = self.directions[np.abs(self.directions[:, 2]) < np.sqrt(0.5)]
-        azimuth = np.degrees(np.arctan2(low[:, 1], low[:, 0]))
-        self.azimuths = np.zeros(360, bool)
-        self.azimuths[np.floor(azimuth).astype(int) % 360] = True
+        azimuth = np.sort(np.arctan2(low[:, 1], low[:, 0]))
+        gaps = np.diff(np.append(azimuth, azimuth[0] + 2 * np.pi))
+        widest = int(np.argmax(gaps))
+        self.arc_start = float(azimuth[(widest + 1) % len(azimuth)])
+        self.arc_width = 2 * np.pi - float(gaps[widest]) if gaps[widest] > FIELD_GAP else None
 
-    def covers(self, directions) -> np.ndarray:
-        azimuth = np.floor(np.degrees(np.arctan2(directions[:, 1], directions[:, 0]))).astype(int)
-        margin = int(np.ceil(np.degrees(self.radius))) + 1
-        return np.all([self.azimuths[(azimuth + m) % 360] for m in range(-margin, margin + 1)], axis=0)
+    def field_share(self, directions) -> np.ndarray:
+        """The share of each direction's judging disc (RADIUS spacings) that lies inside the scan's field: where
+        the two halves' fields meet, each sees part of the disc, and its expected count is that part's."""
+        if self.arc_width is None:
+            return np.ones(len(directions))
+        offset = (np.arctan2(directions[:, 1], directions[:, 0]) - self.arc_start) % (2 * np.pi)
+        inside = np.minimum(offset, self.arc_width - offset)  # to the nearer end of the arc, inside it
+        outside = np.minimum(offset - self.arc_width, 2 * np.pi - offset)  # to the nearer end, outside it
+        signed = np.where(offset <= self.arc_width, inside, -outside) * np.sqrt(np.maximum(1 - directions[:, 2] ** 2, 0))
+        x = np.clip(signed / self.radius, -1.0, 1.0)
+        return 1 - (np.arccos(x) - x * np.sqrt(1 - x ** 2)) / np.pi  # a disc cut by a chord x radii from its centre
 
     def kinds(self, inward, offset) -> np.ndarray:
         """Each return's place against the wall plane inward . xy = offset: 0 beyond it, 1 before it, 2 on it;
@@ -117,13 +166,15 @@ class _Station:
         _, near = self.tree.query(directions, k=NEIGHBOURS, distance_upper_bound=self.radius)
         kinds = kind[near]
         through, before, on = ((kinds == c).sum(axis=1).astype(float) for c in range(3))
-        expected = self.density * np.pi * self.radius ** 2 / np.sqrt(np.maximum(1 - directions[:, 2] ** 2, 0.05))
+        share = self.field_share(directions)
+        expected = share * self.density * np.pi * self.radius ** 2 / np.sqrt(np.maximum(1 - directions[:, 2] ** 2, 0.05))
         expected = np.maximum(expected, through + before + on)
         missing = expected - through - before - on
-        return (through + missing) / expected, before / expected, self.covers(directions)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return (through + missing) / expected, before / expected, share >= 0.5
 
 
-def _wall_openings(model: RoomModel, k: int, stations) -> list[Opening]:
+def _wall_openings(model: RoomModel, k: int, stations) -> tuple[list[Opening], list[tuple[float, float]]]:
     i, j = model.walls[k].corners
     p, q = model.footprint[i], model.footprint[j]
     length = float(np.linalg.norm(q - p))
@@ -136,7 +187,14 @@ def _wall_openings(model: RoomModel, k: int, stations) -> list[Opening]:
         uu, zz = np.meshgrid(u, z, indexing="ij")
         targets = np.column_stack([p + uu.ravel()[:, None] * along, model.floor_z + zz.ravel()])
         open_share, hidden = _shares(targets, stations, kinds)
+        hidden |= _beam_spacing(stations, targets, along) > MIN_SIZE  # too coarse to tell an opening there
         return open_share.reshape(uu.shape), hidden.reshape(uu.shape)
+
+    def too_coarse(u):
+        """Which of the places `u` along the wall some station sees with beams over MIN_SIZE apart along it."""
+        targets = np.column_stack([p + np.asarray(u, float)[:, None] * along, np.full(len(u), model.floor_z + height / 2)])
+        spacing = _beam_spacing(stations, targets, along)
+        return np.isfinite(spacing) & (spacing > MIN_SIZE)
 
     # Most of a wall is plain wall or hidden: judge it on a coarse grid first, and finely only near openings.
     u, z = np.arange(GRID / 2, length, GRID), np.arange(GRID / 2, height, GRID)
@@ -163,11 +221,11 @@ def _wall_openings(model: RoomModel, k: int, stations) -> list[Opening]:
         refined[around] = ndimage.binary_dilation(regions[around] == index, iterations=round(0.1 / GRID))
         refined &= (open_share > level) & ~hidden
         refined |= (regions == index) & ~opening & bridged  # the bridged gaps stay inside
-        mask = refined[around]
-        start, end = _median_extent(mask, around[0].start)
-        sill, head = _median_extent(mask.T, around[1].start)
-        if end - start < MIN_SIZE or head - sill < MIN_SIZE:
-            continue
+        mask, seen = refined[around], ~hidden[around]
+        start, end, start_seen, end_seen = _median_extent(mask, seen, around[0].start)
+        sill, head, sill_seen, head_seen = _median_extent(mask.T, seen.T, around[1].start)
+        if end - start < MIN_SIZE or head - sill < MIN_SIZE or too_coarse([start - COARSE, end + COARSE]).any():
+            continue  # too small, or running into a stretch too coarse to see where it ends
         span_u = slice(int(round(start / GRID)), int(round(end / GRID)))
         span_z = slice(int(round(sill / GRID)), int(round(head / GRID)))
         seen = ~hidden[span_u, span_z]
@@ -178,23 +236,71 @@ def _wall_openings(model: RoomModel, k: int, stations) -> list[Opening]:
         # single door's width: a wider opening over hidden wall is a window over a desk.
         foot_hidden = not below.any(axis=1).mean() > 0.5
         door = sill < DOOR_SILL or (foot_hidden and head >= DOOR_HEAD and end - start <= DOOR_WIDTH)
-        openings.append((start, end, 0.0 if door else sill, min(head, height), door))
-    return [Opening("door" if door else "window", k, p + start * along, p + end * along, sill, head)
-            for start, end, sill, head, door in _merged(openings)]
+        unseen = {edge for edge, was_seen in (("start", start_seen), ("end", end_seen), ("sill", sill_seen or door),
+                                              ("head", head_seen)) if not was_seen}
+        openings.append(_Span(start, end, 0.0 if door else sill, min(head, height), door, frozenset(unseen)))
+    found = []
+    for span in _merged(openings):
+        middle = model.floor_z + (span.sill + span.head) / 2
+        mid = span.start + (span.end - span.start) / 2
+        edges = {"start": (span.start, middle, along), "end": (span.end, middle, along),
+                 "sill": (mid, model.floor_z + span.sill, None), "head": (mid, model.floor_z + span.head, None)}
+        spacing = {edge: float(_beam_spacing(stations, np.array([[*(p + u * along), z]]), direction)[0])
+                   for edge, (u, z, direction) in edges.items() if not (edge == "sill" and span.door)}
+        found.append(Opening("door" if span.door else "window", k, p + span.start * along, p + span.end * along,
+                             span.sill, span.head, spacing, tuple(e for e in edges if e in span.unseen)))
+    coarse_u = u[coarse // 2::coarse]
+    runs, _ = ndimage.label(too_coarse(coarse_u))
+    stretches = [(max(0.0, coarse_u[c].min() - COARSE / 2), min(length, coarse_u[c].max() + COARSE / 2))
+                 for c in ndimage.find_objects(runs)]
+    return found, [(a, b) for a, b in stretches if b - a >= MIN_SIZE]
 
 
-def _merged(spans):
-    """Spans (start, end, sill, head, door) along one wall, those sharing most of the narrower one's width
-    joined: the parts of one opening that furniture before it split."""
+class _Span(NamedTuple):
+    """An opening along one wall before it becomes an Opening: metres along the wall and above the floor."""
+    start: float
+    end: float
+    sill: float
+    head: float
+    door: bool
+    unseen: frozenset  # the edges ("start", "end", "sill", "head") hidden, not seen
+
+
+def _beam_spacing(stations, targets, along) -> np.ndarray:
+    """The distance between neighbouring beams on a vertical wall at each of `targets` (M, 3), along its
+    horizontal direction `along`, or upwards when `along` is None: the finest of the stations that see it
+    (inf where none does). A scanner turns vertical fans: at horizontal range r from a station standing h off
+    the wall's plane, one step in bearing moves a beam's foot r^2 / h along the wall, one step in elevation
+    (r^2 + dz^2) / r up it."""
+    best = np.full(len(targets), np.inf)
+    for station in stations:
+        d = targets - station.origin
+        level = np.maximum(np.linalg.norm(d[:, :2], axis=1), 1e-6)
+        if along is None:
+            spacing = station.beam_step * (level ** 2 + d[:, 2] ** 2) / level
+        else:
+            off = np.maximum(np.abs(d[:, 0] * along[1] - d[:, 1] * along[0]), 1e-6)
+            spacing = station.pan_step * level ** 2 / off
+        best = np.minimum(best, np.where(station.field_share(d / np.linalg.norm(d, axis=1)[:, None]) >= 0.5,
+                                         spacing, np.inf))
+    return best
+
+
+def _merged(spans: list[_Span]) -> list[_Span]:
+    """Spans along one wall, those sharing most of the narrower one's width joined: the parts of one opening
+    that furniture before it split. Each edge comes from the span reaching farthest, and is unseen if unseen there."""
     merged = []
     for span in sorted(spans):
         if merged:
             last = merged[-1]
-            overlap = min(last[1], span[1]) - max(last[0], span[0])
-            if overlap > 0.5 * min(last[1] - last[0], span[1] - span[0]):
-                door = last[4] or span[4]
-                merged[-1] = (min(last[0], span[0]), max(last[1], span[1]),
-                              0.0 if door else min(last[2], span[2]), max(last[3], span[3]), door)
+            overlap = min(last.end, span.end) - max(last.start, span.start)
+            if overlap > 0.5 * min(last.end - last.start, span.end - span.start):
+                door = last.door or span.door
+                start, end = min(last, span, key=lambda s: s.start), max(last, span, key=lambda s: s.end)
+                sill, head = min(last, span, key=lambda s: s.sill), max(last, span, key=lambda s: s.head)
+                unseen = {edge for edge, source in (("start", start), ("end", end), ("sill", sill), ("head", head))
+                          if edge in source.unseen and not (edge == "sill" and door)}
+                merged[-1] = _Span(start.start, end.end, 0.0 if door else sill.sill, head.head, door, frozenset(unseen))
                 continue
         merged.append(span)
     return merged
@@ -231,11 +337,21 @@ def _between(opening, hidden, axis, longest=round(BRIDGE / GRID)):
     return np.moveaxis(hidden_lines & bounded & open_before & open_after, -1, axis)
 
 
-def _median_extent(mask, first) -> tuple[float, float]:
-    """(start, end) in metres along axis 0 of the samples a region takes: the median over the lines (axis 1)
-    it fills at least half as far as its fullest; edges between samples."""
+def _median_extent(mask, seen, first) -> tuple[float, float, bool, bool]:
+    """(start, end, start seen, end seen) in metres along axis 0 of the samples a region takes: the median over the lines (axis 1)
+    it fills at least half as far as its fullest; edges between samples. Each end is the median over the lines
+    where the region ends against seen wall, if there are EDGE_LINES of them. Where it ends mostly against
+    something hidden before the wall (a desk below a sill), that end was not seen: the opening reaches at
+    least as far as its open samples, the farthest but a tenth of the lines (a stray beam)."""
     filled = mask.sum(axis=0)
     lines = np.flatnonzero(filled >= 0.5 * filled.max())
-    starts = [np.flatnonzero(mask[:, r])[0] for r in lines]
-    ends = [np.flatnonzero(mask[:, r])[-1] + 1 for r in lines]
-    return (first + float(np.median(starts))) * GRID, (first + float(np.median(ends))) * GRID
+    starts = np.array([np.flatnonzero(mask[:, r])[0] for r in lines])
+    ends = np.array([np.flatnonzero(mask[:, r])[-1] + 1 for r in lines])
+    n = len(mask)
+    seen_before = np.array([s >= EDGE_SEEN and seen[s - EDGE_SEEN:s, r].all() for s, r in zip(starts, lines)])
+    seen_after = np.array([e + EDGE_SEEN <= n and seen[e:e + EDGE_SEEN, r].all() for e, r in zip(ends, lines)])
+    enough = max(3, EDGE_LINES * len(lines))
+    start_seen, end_seen = seen_before.sum() >= enough, seen_after.sum() >= enough
+    start = np.median(starts[seen_before]) if start_seen else np.percentile(starts, 10)
+    end = np.median(ends[seen_after]) if end_seen else np.percentile(ends, 90)
+    return (first + float(start)) * GRID, (first + float(end)) * GRID, bool(start_seen), bool(end_seen)

@@ -20,7 +20,7 @@ from scipy.spatial import cKDTree
 
 from . import noise as noise_stage, sanity
 from .noise import RANGE_NOISE
-from .openings import detect_openings
+from .openings import OpeningsResult, detect_openings
 from .assessment import AssessmentResult, assess
 from .errors import ParameterError, PipelineError
 from .labels import label_points, structure_mask
@@ -100,6 +100,7 @@ class Pipeline:
         self._labels = None  # (the model they were found against, labels)
         self.surfacing: SurfacingResult | None = None
         self.modelling: ModellingResult | None = None
+        self.openings: OpeningsResult | None = None  # found with the model
         self.assessment: AssessmentResult | None = None
         self.warnings: list[dict] = []  # sanity.warning dicts, for the report
 
@@ -225,8 +226,10 @@ class Pipeline:
             pts, nrm = self.points, self.normals
             self.modelling = self._timed("modelling", 0.75, "Modelling the room", lambda: model_room(
                 pts[fit], nrm[fit], self.floor_z, self.surfacing.envelope))
-            self.modelling.model.openings = self._timed("openings", 0.85, "Finding doors and windows", lambda: (
+            found = self._timed("openings", 0.85, "Finding doors and windows", lambda: (
                 detect_openings(self.modelling.model, pts, self.source, self.origins, self.params.range_noise)))
+            self.modelling.model.openings = found.openings
+            self.openings = found
         return self.modelling
 
     def labels(self) -> np.ndarray:
@@ -254,7 +257,7 @@ class Pipeline:
         start = time.perf_counter()
         self.assess()
         labels = self.labels()
-        self.warnings += sanity.check_model(self.modelling.model, self.points, labels)
+        self.warnings += sanity.check_model(self.modelling.model, self.points, labels) + self.openings.warnings()
         self.progress(1.0, "Done")
         self.timings["total"] = time.perf_counter() - start
         from .report import build_report

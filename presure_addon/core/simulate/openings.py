@@ -36,6 +36,26 @@ def opening_truth(room: SimRoom, truth: RoomModel, to_frame, origin, min_width: 
     return sorted(found, key=lambda o: (o.wall, _along(truth, o)))
 
 
+def edge_spacing(model: RoomModel, opening: Opening, rig) -> dict[str, float]:
+    """How far apart the beams of `rig` (a scanner.RigParams) meet the wall at each edge of a true opening, from
+    the station (the origin of the truth's frame) and the rig's nominal steps: along the wall one servo step
+    (a fan turned about the vertical moves its foot r^2 / h along a wall h away at horizontal range r), up
+    it one beam step ((r^2 + dz^2) / r). No scan places an edge much closer than that."""
+    i, j = model.walls[opening.wall].corners
+    a, b = model.footprint[i], model.footprint[j]
+    along = (b - a) / np.linalg.norm(b - a)
+    off = abs(float(along[0] * a[1] - along[1] * a[0]))  # the station's distance from the wall's plane
+    pan, beam = np.radians(180.0 / (rig.pan_steps - 1)), np.radians(rig.beam_step_deg)
+
+    def level(point):  # horizontal range from the station
+        return np.hypot(float(along @ np.asarray(point)), off)
+
+    centre = level((np.asarray(opening.start) + np.asarray(opening.end)) / 2)
+    up = {edge: beam * (centre ** 2 + (z + model.floor_z) ** 2) / centre
+          for edge, z in (("sill", opening.sill), ("head", opening.head))}
+    return {"start": pan * level(opening.start) ** 2 / off, "end": pan * level(opening.end) ** 2 / off, **up}
+
+
 def _clip_segment(ends):
     (x0, _), (x1, _) = ends
     if x0 <= 0 and x1 <= 0:
