@@ -19,6 +19,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from . import noise as noise_stage, sanity
+from .confidence import ConfidenceResult, assess_confidence
 from .noise import RANGE_NOISE
 from .openings import detect_openings
 from .assessment import AssessmentResult, assess
@@ -102,6 +103,7 @@ class Pipeline:
         self.modelling: ModellingResult | None = None
         self.assessment: AssessmentResult | None = None
         self.warnings: list[dict] = []  # sanity.warning dicts, for the report
+        self.confidence: ConfidenceResult | None = None
 
     def _timed(self, name, fraction, message, fn):
         self.progress(fraction, message)
@@ -255,6 +257,10 @@ class Pipeline:
         self.assess()
         labels = self.labels()
         self.warnings += sanity.check_model(self.modelling.model, self.points, labels)
+        stations = np.array(self.origins)[self.source]
+        self.confidence = assess_confidence(self.modelling.model, self.points, labels, stations, self._ranges(),
+                                            self.params.range_noise)
+        self.warnings += self.confidence.warnings
         self.progress(1.0, "Done")
         self.timings["total"] = time.perf_counter() - start
         from .report import build_report

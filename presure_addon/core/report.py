@@ -27,6 +27,11 @@ def build_report(pipe, labels) -> dict:
         "timings_s": {k: round(v, 4) for k, v in pipe.timings.items()},
         "warnings": list(pipe.warnings),
     }
+    if pipe.confidence is not None:
+        report["room"]["confidence"] = round(pipe.confidence.room, 3)
+        for wall, evidence in zip(report["room"]["walls"], pipe.confidence.walls):
+            wall["seen"] = round(evidence.seen, 3)
+            wall["confidence"] = round(evidence.confidence, 3)
     if pipe.registration is not None:
         report["registration"] = pipe.registration.figures
     if pipe.assessment is not None and pipe.assessment.accuracy_percent is not None:
