@@ -66,9 +66,10 @@ def test_a_ceiling_seen_over_a_tenth_of_the_room_is_a_warning(tmp_path):
 
 
 def test_the_sample_rooms_draw_no_warning(tmp_path):
-    done = convert(ROOM1, SAMPLES / "room5_a.txt", "--each", "-o", tmp_path, "-q")
+    # Room 5's corner behind the chair beside the rig is warned of (tests/test_confidence.py).
+    done = convert(ROOM1, SAMPLES / "room4_a.txt", "--each", "-o", tmp_path, "-q")
     assert (done.returncode, done.stderr) == (0, "")
-    for room in ("room1", "room5"):
+    for room in ("room1", "room4"):
         assert json.loads((tmp_path / f"{room}.report.json").read_text())["warnings"] == []
 
 
