@@ -13,7 +13,7 @@ from conftest import REPO, scans_of
 from presure_addon.core import geometry2d as g2
 from presure_addon.core.confidence import FIT_OK, WallEvidence, assess_confidence
 from presure_addon.core.io import read_scan
-from presure_addon.core.model import WALL, RoomModel
+from presure_addon.core.model import CEILING, WALL, RoomModel
 from presure_addon.core.noise import RANGE_NOISE
 from presure_addon.core.pipeline import Pipeline
 from presure_addon.core.simulate.rooms import Box, Opening, SimRoom, _desk
@@ -122,6 +122,18 @@ def test_the_room_loses_a_hidden_walls_share_of_its_confidence():
     # that share, and at most 0.3 m more of each neighbour, hidden with it near the corners.
     total = sum(e.length for e in before.walls)
     assert 4.1 / total - 0.005 <= before.room - after.room <= (4.1 + 0.6) / total + 0.005
+
+
+def test_a_ceiling_seen_over_little_of_the_room_lowers_its_confidence():
+    pipe, result, _ = run("room1")
+    data = inputs(pipe, result)
+    before = assess(result.model, *data)
+    # Room 1's ceiling kept over the first 0.9 m of its 4.04 m from the scanner: 4 of its 16 columns
+    # of 0.25 m cells, a quarter, below the 30 % the ceiling term asks for: it is 0.25 / 0.3.
+    far_ceiling = (data[1] == CEILING) & (data[0][:, 0] >= 0.9)  # short of the cells' edge at 1 m
+    after = assess(result.model, *without(far_ceiling, *data))
+    assert after.room == pytest.approx(before.room * 0.25 / 0.3, abs=0.02)
+    assert before.ceiling_cover > 0.95
 
 
 def test_a_wall_modelled_off_its_points_loses_fit():

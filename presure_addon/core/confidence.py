@@ -14,9 +14,10 @@ lie nearer this wall than any other, away from its corners, the floor and the ce
   (returns spread evenly across the whole labelling tolerance would be about 1.4 sigma).
 - support: the wall's returns over FULL_SUPPORT, at most 1: fewer fix a line poorly.
 
-The room's confidence is its walls' confidences averaged by length, times the ceiling term: the
-share of the footprint the ceiling was seen over (sanity.ceiling_cover) over twice the share below
-which sanity warns, at most 1.
+The room's confidence is its walls' confidences averaged by length, times the ceiling term: 1 when
+the ceiling was seen over at least the share of the footprint below which sanity warns
+(sanity.ceiling_cover, MIN_CEILING_COVER), in proportion below it, since then the height rests on
+few points.
 
 Warned: `footprint_inferred`, a run of the perimeter no beam showed longer than INFERRED_M or
 INFERRED_SHARE of the perimeter (whichever is shorter); `free_space_leaves_room`, floor seen beyond
@@ -74,14 +75,14 @@ class WallEvidence:
 def wall_evidence(model: RoomModel, points, labels, stations, ranges, range_noise) -> list[WallEvidence]:
     """Evidence for each wall of `model` from the labelled points (model frame), each point's
     station (model frame) and range."""
-    pts = np.asarray(points, float)
-    tol = surface_tolerance(ranges)
+    on_wall = np.flatnonzero(np.asarray(labels) == WALL)
+    pts, wall_ranges = np.asarray(points, float)[on_wall], np.asarray(ranges, float)[on_wall]
+    tol = surface_tolerance(wall_ranges)
     # A return at the floor or the ceiling shows them, not the wall it is near.
     height = pts[:, 2] - model.floor_z
     between = (height > tol) & (height < model.ceiling_heights(pts[:, :2]) - tol)
-    on_wall = np.flatnonzero((np.asarray(labels) == WALL) & between)
-    xy, stations, tol = pts[on_wall, :2], np.asarray(stations, float)[on_wall, :2], tol[on_wall]
-    sigma = range_noise[0] + range_noise[1] * np.asarray(ranges, float)[on_wall]
+    xy, stations, tol = pts[between, :2], np.asarray(stations, float)[on_wall][between, :2], tol[between]
+    sigma = range_noise[0] + range_noise[1] * wall_ranges[between]
     distances = np.vstack([g2.distance_to_segment(xy, *_ends(model, k)) for k in range(len(model.walls))])
     nearest = distances.argmin(axis=0) if len(xy) else np.zeros(0, int)
     evidence = []
@@ -126,7 +127,7 @@ def _gaps(shown, length) -> list[tuple[float, float]]:
 def room_confidence(evidence: list[WallEvidence], ceiling_cover: float) -> float:
     lengths = np.array([e.length for e in evidence])
     walls = float(lengths @ np.array([e.confidence for e in evidence]) / lengths.sum())
-    return walls * min(1.0, ceiling_cover / (2 * MIN_CEILING_COVER))
+    return walls * min(1.0, ceiling_cover / MIN_CEILING_COVER)
 
 
 def unseen_stretches(model: RoomModel, evidence: list[WallEvidence], reach=0.01) -> list[list[tuple[int, float]]]:
@@ -161,13 +162,13 @@ def _through_station(model, k, within=0.05) -> bool:
 def floor_beyond_share(model: RoomModel, points, ranges) -> float:
     """Area of the BEYOND_CELL_M cells holding a floor-height return outside the footprint (farther
     out than its labelling tolerance), over the footprint's area."""
-    pts = np.asarray(points, float)
+    pts, ranges = np.asarray(points, float), np.asarray(ranges, float)
     tol = surface_tolerance(ranges)
-    outside = ~g2.point_in_polygon(pts[:, :2], model.footprint)
-    at_floor = outside & (np.abs(pts[:, 2] - model.floor_z) < tol)
-    beyond = at_floor.copy()
-    beyond[at_floor] = g2.distance_to_boundary(pts[at_floor, :2], model.footprint) > tol[at_floor]
-    cells = np.unique(np.floor(pts[beyond, :2] / BEYOND_CELL_M).astype(int), axis=0)
+    at_floor = np.flatnonzero(np.abs(pts[:, 2] - model.floor_z) < tol)
+    xy, tol = pts[at_floor, :2], tol[at_floor]
+    beyond = ~g2.point_in_polygon(xy, model.footprint)
+    beyond[beyond] = g2.distance_to_boundary(xy[beyond], model.footprint) > tol[beyond]
+    cells = np.unique(np.floor(xy[beyond] / BEYOND_CELL_M).astype(int), axis=0)
     return len(cells) * BEYOND_CELL_M ** 2 / g2.polygon_area(model.footprint)
 
 

@@ -258,8 +258,8 @@ class Pipeline:
         labels = self.labels()
         self.warnings += sanity.check_model(self.modelling.model, self.points, labels)
         stations = np.array(self.origins)[self.source]
-        self.confidence = assess_confidence(self.modelling.model, self.points, labels, stations, self._ranges(),
-                                            self.params.range_noise)
+        self.confidence = self._timed("confidence", 0.97, "Weighing the evidence", lambda: assess_confidence(
+            self.modelling.model, self.points, labels, stations, self._ranges(), self.params.range_noise))
         self.warnings += self.confidence.warnings
         self.progress(1.0, "Done")
         self.timings["total"] = time.perf_counter() - start
