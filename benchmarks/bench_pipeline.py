@@ -5,6 +5,7 @@
     .venv/bin/python benchmarks/bench_pipeline.py speed 50000 200000 1000000 5000000
     .venv/bin/python benchmarks/bench_pipeline.py real [TRIALS]   # the PCL scans as they are and perturbed
     .venv/bin/python benchmarks/bench_pipeline.py classes [NAME ...]  # the simulated room classes
+    .venv/bin/python benchmarks/bench_pipeline.py confidence  # confidence and warnings, samples and classes
 
 Large scans are simulated once (a denser rig over Room 5, both halves) and
 cached in benchmarks/.cache/. Each size runs in a fresh process so its peak
@@ -255,6 +256,33 @@ def real_table(trials=3):
     print("\n".join(summary))
 
 
+def confidence_table():
+    """Each sample room's and room class's confidence, its walls' and its warnings' codes."""
+    from presure_addon.core.simulate.room_classes import ROOM_CLASSES
+    from presure_addon.core.simulate.samples import simulate
+
+    rooms = [(name, lambda name=name: room_scans(name)) for name in ("room1", "room2", "room3", "room4", "room5")]
+    for room_class in ROOM_CLASSES.values():
+        def scans(room_class=room_class):
+            sim = simulate(room_class.build(), seed=room_class.seeds[0], rig=room_class.rig)
+            return [Scan(h.points, f"{sim.room.name}_{'ab'[k]}", "m", ["x", "y", "z"], {})
+                    for k, h in enumerate(sim.halves)]
+        rooms.append((f"{room_class.name} (seed {room_class.seeds[0]})", scans))
+    print("| room | confidence | walls | ceiling cover | floor beyond | warnings |")
+    print("|---|---|---|---|---|---|")
+    for name, scans in rooms:
+        try:
+            pipe = Pipeline(scans())
+            pipe.run_all()
+        except PresureError as err:
+            print(f"| {name} | refused: {err} | | | | |")
+            continue
+        c = pipe.confidence
+        walls = " ".join(f"{w.confidence:.2f}" for w in c.walls)
+        codes = ", ".join(w["code"] for w in pipe.warnings) or "–"
+        print(f"| {name} | {c.room:.3f} | {walls} | {c.ceiling_cover:.2f} | {c.floor_beyond:.2f} | {codes} |")
+
+
 if __name__ == "__main__":
     args = sys.argv[1:]
     if args and args[0] == "_speed_one":
@@ -263,6 +291,8 @@ if __name__ == "__main__":
         quality_table()
     elif args and args[0] == "classes":
         print_quality(class_rows(args[1:]))
+    elif args and args[0] == "confidence":
+        confidence_table()
     elif args and args[0] == "real":
         real_table(*(int(a) for a in args[1:2]))
     elif args and args[0] == "speed":
