@@ -11,9 +11,9 @@ import pytest
 
 from conftest import REPO, scans_of
 from presure_addon.core import geometry2d as g2
-from presure_addon.core.confidence import FIT_OK, WallEvidence, assess_confidence
+from presure_addon.core.confidence import FIT_OK, WallEvidence, assess_confidence, unseen_stretches
 from presure_addon.core.io import read_scan
-from presure_addon.core.model import CEILING, WALL, RoomModel
+from presure_addon.core.model import CEILING, WALL, RoomModel, Wall
 from presure_addon.core.noise import RANGE_NOISE
 from presure_addon.core.pipeline import Pipeline
 from presure_addon.core.simulate.rooms import Box, Opening, SimRoom, _desk
@@ -156,6 +156,17 @@ def test_the_terms_by_hand():
     assert (wall.seen, wall.fit, wall.support) == (0.625, 0.5, 0.5)
     assert wall.confidence == pytest.approx(0.625 * 0.5 * 0.5)
     assert WallEvidence(4.0, [], 0.8, 3000).confidence == 1.0
+
+
+def test_unseen_stretches_run_on_round_corners():
+    square = RoomModel(np.array([[1, -2], [5, -2], [5, 2], [1, 2]], float), -1.0, [],
+                       [Wall((k, (k + 1) % 4)) for k in range(4)])
+    evidence = [WallEvidence(4.0, [(0.0, 0.5), (2.0, 2.5)], 1.0, 500), WallEvidence(4.0, [], 1.0, 500),
+                WallEvidence(4.0, [(3.0, 4.0)], 1.0, 500), WallEvidence(4.0, [(0.0, 1.0), (3.2, 4.0)], 1.0, 500)]
+    # Wall 2's last metre runs on into wall 3's first; wall 3's last 0.8 m into wall 0's first 0.5 m.
+    runs = unseen_stretches(square, evidence)
+    assert [[(k, round(m, 3)) for k, m in run] for run in runs] == [[(3, 0.8), (0, 0.5)], [(0, 0.5)],
+                                                                    [(2, 1.0), (3, 1.0)]]
 
 
 def test_a_stretch_no_beam_saw_is_a_warning_naming_the_wall():

@@ -11,7 +11,7 @@ lie nearer this wall than any other, away from its corners, the floor and the ce
   found in the wall counts as seen, since its beams were judged open.
 - fit: 1 while the returns' root mean square distance from the modelled wall is at most FIT_OK
   times the scanner's range sigma at their range, falling as FIT_OK over that ratio beyond it
-  (returns spread evenly across the whole labelling tolerance would be about 1.4 sigma).
+  (returns spread evenly across the whole labelling tolerance would be 1.4-1.6 sigma).
 - support: the wall's returns over FULL_SUPPORT, at most 1: fewer fix a line poorly.
 
 The room's confidence is its walls' confidences averaged by length, times the ceiling term: 1 when
@@ -102,9 +102,9 @@ def wall_evidence(model: RoomModel, points, labels, stations, ranges, range_nois
         shows = (t > tol[mine]) & (t < length - tol[mine]) & (incidence > np.sin(np.radians(GRAZING_DEG)))
         t, across, sig, reach, incidence = t[shows], across[shows], sigma[mine][shows], reach[shows], incidence[shows]
         half = reach * np.tan(np.radians(COVER_DEG)) / incidence
-        doors = np.array([sorted(((o.start - a) @ along, (o.end - a) @ along)) for o in model.openings
-                          if o.wall == k]).reshape(-1, 2)
-        shown = np.vstack([np.column_stack([t - half, t + half]), doors])
+        openings = np.array([sorted(((o.start - a) @ along, (o.end - a) @ along)) for o in model.openings
+                             if o.wall == k]).reshape(-1, 2)
+        shown = np.vstack([np.column_stack([t - half, t + half]), openings])
         rms = float(np.sqrt(np.mean((across / sig) ** 2))) if len(t) else np.inf
         evidence.append(WallEvidence(length, _gaps(shown, length), rms, int(len(t))))
     return evidence
@@ -120,8 +120,7 @@ def _gaps(shown, length) -> list[tuple[float, float]]:
     shown = shown[np.argsort(shown[:, 0])]
     reached = np.maximum.accumulate(np.concatenate([[0.0], shown[:, 1]]))  # covered up to, before each
     starts = np.concatenate([shown[:, 0], [length]])
-    gaps = [(float(r), float(min(s, length))) for r, s in zip(reached, starts) if s > r and r < length]
-    return gaps
+    return [(float(r), float(min(s, length))) for r, s in zip(reached, starts) if s > r and r < length]
 
 
 def room_confidence(evidence: list[WallEvidence], ceiling_cover: float) -> float:
