@@ -254,3 +254,12 @@ def test_each_warning_is_one_line_on_stderr(tmp_path):
     warnings = json.loads((tmp_path / "out" / "two_rooms.report.json").read_text())["warnings"]
     assert done.stderr == "".join(f"presure: warning: two_rooms: {w['message']}\n" for w in warnings)
     assert [w["code"] for w in warnings] == ["free_space_leaves_room"]
+
+
+def test_the_second_pcl_scan_looks_into_the_adjoining_spaces(real_dir):
+    # Both stations stand in the main room; the second looks through its wide openings into the
+    # spaces beyond (README, Real scans), where a third of the room's area more floor is seen.
+    for name, warned in (("room_scan1", False), ("room_scan2", True)):
+        pipe = Pipeline([read_scan(real_dir / "pcl-room-scans" / f"{name}.pcd")])
+        codes = [w["code"] for w in pipe.run_all().report["warnings"]]
+        assert ("free_space_leaves_room" in codes) == warned, name
