@@ -263,3 +263,16 @@ def test_the_second_pcl_scan_looks_into_the_adjoining_spaces(real_dir):
         pipe = Pipeline([read_scan(real_dir / "pcl-room-scans" / f"{name}.pcd")])
         codes = [w["code"] for w in pipe.run_all().report["warnings"]]
         assert ("free_space_leaves_room" in codes) == warned, name
+
+
+def test_a_denser_scan_weighs_the_same():
+    pipe, result, _ = run("room4")
+    points, labels, stations, ranges = inputs(pipe, result)
+    # Each return four times, a few millimetres apart, in scan order: 200,000 points, over the 150,000
+    # weighed, as a rig with four beams where this one has one would give.
+    rng = np.random.default_rng(0)
+    dense = np.repeat(points, 4, axis=0) + rng.normal(0, 0.002, (4 * len(points), 3))
+    denser = assess(result.model, dense, np.repeat(labels, 4), np.repeat(stations, 4, axis=0), np.repeat(ranges, 4))
+    assert len(dense) > 150_000
+    assert denser.room == pytest.approx(pipe.confidence.room, abs=0.01)
+    assert [w.confidence for w in denser.walls] == pytest.approx([w.confidence for w in pipe.confidence.walls], abs=0.02)

@@ -43,6 +43,7 @@ INFERRED_M = 1.5
 INFERRED_SHARE = 0.15
 BEYOND_SHARE = 0.3
 BEYOND_CELL_M = 0.25
+MAX_POINTS = 150_000
 
 
 @dataclass
@@ -181,7 +182,12 @@ class ConfidenceResult:
 
 
 def assess_confidence(model: RoomModel, points, labels, stations, ranges, range_noise) -> ConfidenceResult:
-    """Confidence and warnings for `model` from every labelled point (model frame), its station and range."""
+    """Confidence and warnings for `model` from the labelled points (model frame), their stations and ranges.
+
+    Of more than MAX_POINTS points every k-th is weighed, so at most MAX_POINTS: in scan order that
+    keeps every sweep, and a denser scan shows the same walls and floor."""
+    step = -(-len(labels) // MAX_POINTS)
+    points, labels, stations, ranges = (np.asarray(a)[::step] for a in (points, labels, stations, ranges))
     evidence = wall_evidence(model, points, labels, stations, ranges, range_noise)
     cover = ceiling_cover(model, np.asarray(points)[np.asarray(labels) == CEILING])
     beyond = floor_beyond_share(model, points, ranges)
