@@ -15,7 +15,7 @@ from presure_addon.core.confidence import FIT_OK, WallEvidence, assess_confidenc
 from presure_addon.core.io import read_scan
 from presure_addon.core.model import CEILING, WALL, RoomModel, Wall
 from presure_addon.core.noise import RANGE_NOISE
-from presure_addon.core.pipeline import Pipeline
+from presure_addon.core.pipeline import Pipeline, PipelineParams
 from presure_addon.core.simulate.rooms import Box, Opening, SimRoom, _desk
 from presure_addon.core.simulate.samples import simulate
 
@@ -276,3 +276,14 @@ def test_a_denser_scan_weighs_the_same():
     assert len(dense) > 150_000
     assert denser.room == pytest.approx(pipe.confidence.room, abs=0.01)
     assert [w.confidence for w in denser.walls] == pytest.approx([w.confidence for w in pipe.confidence.walls], abs=0.02)
+
+
+def test_confidence_does_not_depend_on_where_the_cloud_s_origin_is():
+    pipe, _, _ = run("room1")
+    scan = read_scan(SAMPLES / "room1_a.txt")
+    moved = dataclasses.replace(scan, points=scan.points + [2.5, 1.4, 0.3])
+    again = Pipeline([moved], PipelineParams(stations=((2.5, 1.4, 0.3),)))
+    again.run_all()
+    assert again.confidence.room == pytest.approx(pipe.confidence.room, abs=1e-6)
+    assert [w.confidence for w in again.confidence.walls] == pytest.approx([w.confidence for w in pipe.confidence.walls],
+                                                                          abs=1e-6)
