@@ -98,7 +98,7 @@ def test_an_edge_hidden_behind_furniture_is_reported_unseen_and_reached():
 
 def test_stretches_too_coarse_to_tell_are_named_not_guessed():
     sim, result = converted("room3")
-    # room3's window wall runs 18 m from a station 2.6 m off it: past about 8 m its beams meet it over 30 cm
+    # room3's window wall runs 18 m from a station 2.6 m off it: past about 5 m its beams meet it over 30 cm
     # apart, and the three windows there can't be told from the wall between them
     far = [t for t in sim.truth.openings if t.kind == "window" and edge_spacing(sim.truth, t, RIGS["thesis"])["start"] > 0.3]
     assert len(far) == 3

@@ -65,11 +65,16 @@ def test_a_ceiling_seen_over_a_tenth_of_the_room_is_a_warning(tmp_path):
     assert done.stderr == f"presure: warning: office: {warnings[0]['message']}\n"
 
 
-def test_the_sample_rooms_draw_no_warning(tmp_path):
-    done = convert(ROOM1, SAMPLES / "room5_a.txt", "--each", "-o", tmp_path, "-q")
-    assert (done.returncode, done.stderr) == (0, "")
-    for room in ("room1", "room5"):
-        assert json.loads((tmp_path / f"{room}.report.json").read_text())["warnings"] == []
+def test_the_sample_rooms_draw_no_warning_but_a_coarse_stretch(tmp_path):
+    # Room 5's corner behind the chair beside the rig is warned of (tests/test_confidence.py).
+    # Room 4's wall 2 is seen edge-on near its first corner: its beams meet the first metre over 30 cm apart,
+    # too coarse for doors and windows, and only that is said.
+    done = convert(ROOM1, SAMPLES / "room4_a.txt", "--each", "-o", tmp_path, "-q")
+    assert done.returncode == 0 and done.stderr.startswith("presure: warning: room4: wall 2 from 0.0")
+    assert len(done.stderr.splitlines()) == 1
+    assert json.loads((tmp_path / "room1.report.json").read_text())["warnings"] == []
+    codes = [w["code"] for w in json.loads((tmp_path / "room4.report.json").read_text())["warnings"]]
+    assert codes == ["openings_unresolved"]
 
 
 # --- the checks on their own ------------------------------------------------------------------

@@ -253,7 +253,7 @@ def _wall_openings(model: RoomModel, k: int, stations) -> tuple[list[Opening], l
     runs, _ = ndimage.label(too_coarse(coarse_u))
     stretches = [(max(0.0, coarse_u[c].min() - COARSE / 2), min(length, coarse_u[c].max() + COARSE / 2))
                  for c in ndimage.find_objects(runs)]
-    return found, [(a, b) for a, b in stretches if b - a >= MIN_SIZE]
+    return found, [(a, b) for a, b in stretches if b - a >= 2 * MIN_SIZE]  # room for an opening with wall beside it
 
 
 class _Span(NamedTuple):
