@@ -401,7 +401,7 @@ def test_report_html_figures_are_report_json_s(room):
     standalone = ET.fromstring(plan_svg(sample_result(room).model, room)).find(f"{SVG}text[@class='dimensions']").text
     assert embedded == standalone and f"volume {r['volume']:.2f} m³" in standalone
     text = " ".join(root.itertext())
-    for developer_label in ("rotation_deg", "overlap_points", "residual_m", "translation_m", "reference_walls"):
+    for developer_label in ("rotation_deg", "inlier_points", "residual_m", "translation_m", "reference_walls"):
         assert developer_label not in text
     doors_and_windows = [row for row in cells if row and row[0] in ("door", "window")]
     assert [(row[0], row[3], row[4]) for row in doors_and_windows] == [

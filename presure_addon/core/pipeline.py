@@ -151,7 +151,9 @@ class Pipeline:
             return self.registration
         a, b = self._halves
         self.registration = self._timed("registration", 0.3, "Registering halves", lambda: register_halves(
-            a.points[a.sample], a.normals[a.sample], a.floor_z, b.points[b.sample], b.normals[b.sample], b.floor_z))
+            a.points[a.sample], a.normals[a.sample], a.floor_z, b.points[b.sample], b.normals[b.sample], b.floor_z,
+            range_noise=self.params.range_noise))
+        self.warnings += self.registration.warnings
         b.points, b.normals = self.registration.apply(b.points), self.registration.apply_normals(b.normals)
         self._registered = True
         return self.registration

@@ -8,10 +8,16 @@ then matches the first half's line parallel to it and within the shift's reach w
 continues its own (the same wall, each half seeing its own part), and the shift is the least
 squares fit to their offsets (eq. 5.2 over every shared wall, not one). So neither a heading
 nor a straight wall along the scanner's side is needed: an L-shaped room whose halves share
-two short walls at right angles registers. A point-to-line refinement of the shift on every
-matched wall's points follows; it is damped, so a direction the shared walls cannot fix (along
-the walls of a corridor) stays where the prior, no shift, put it, and the result says how many
-directions the walls fixed.
+two short walls at right angles registers.
+
+The shift is then refined with the turn and every shared wall's line at once (both halves' points
+on one line per wall, robust weights in units of the range noise), so no half's short stretch of
+a wall is extrapolated to the other's. With a 180-degree turn the halves overlap only along the
+line that divides them: the walls it crosses are what they share, and when those walls are
+parallel (a rectangular room, unless the scanner stood near a corner) they fix the shift across
+them only. The shift's information matrix says so: a direction it fixes worse than
+`max_shift_sd_m` is named in a warning (one nothing fixes stays at the seed, no shift); the result
+also carries the residual (rms point-to-line distance of the inliers, metres) and the inlier count.
 """
 from __future__ import annotations
 
@@ -21,6 +27,7 @@ import numpy as np
 
 from .errors import PipelineError
 from .frames import rotation_z
+from .noise import RANGE_NOISE
 from .normals import plan_normals
 from .walls import Line, detect_lines
 
@@ -31,10 +38,11 @@ BAND = (1.0, 2.2)  # metres above the floor: walls, above most furniture
 class RegistrationResult:
     rotation_deg: float  # correction after the 180-degree inversion
     translation: np.ndarray  # (3,) of the inverted, rotated second half
-    residual_m: float
-    overlap_points: int
+    residual_m: float  # rms distance of the inlier points to their shared wall's line
+    inlier_points: int  # points of both halves on the shared walls that the fit kept
     matched_walls: int  # wall lines of the second half matched to one of the first's
-    fixed_directions: int  # 2: the shared walls fix the shift; 1: one direction is the prior's
+    fixed_directions: int  # 2: the shared walls fix the shift; 1 or 0: the rest is the prior's
+    warnings: list = field(default_factory=list)  # sanity.warning-style {code, message} dicts
     figures: dict = field(default_factory=dict)
 
     @property
@@ -50,7 +58,8 @@ class RegistrationResult:
 
 
 def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error_deg=8.0,
-                    max_offset_m=0.15, iterations=30) -> RegistrationResult:
+                    max_offset_m=0.15, range_noise=RANGE_NOISE, turn_sigma_deg=0.1,
+                    max_shift_sd_m=0.005) -> RegistrationResult:
     """Both halves levelled and cleaned, each in its own frame with the scanner at the origin."""
     flip = rotation_z(np.pi)
     b_pts, b_nrm = b_pts @ flip.T, b_nrm @ flip.T
@@ -69,16 +78,34 @@ def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error
     if not pairs:
         raise PipelineError(f"the second scan does not fit the first: no wall line of it continues one of the "
                             f"first's within {max_offset_m * 100:.0f} cm after the half turn")
-    shift, residual, overlap = _refine_shift([(c[3], c[4]) for c in pairs], theta, shift, iterations)
+    theta, shift, information, residual, inliers, scale = _refine_on_shared_walls(
+        [(c[3], c[4]) for c in pairs], theta, shift, np.radians(turn_sigma_deg), range_noise)
     if residual > 0.05:
         raise PipelineError(f"the second scan does not fit the first: {residual * 100:.1f} cm residual "
                             f"on the structure they share")
+    # The shift's standard deviation along each principal direction of what the shared walls fix;
+    # one beyond `max_shift_sd_m` rests on no shared surface and is the seed's (no shift).
+    strength, axes = np.linalg.eigh(information)
+    shift_sd = scale / np.sqrt(np.maximum(strength, 1e-12))
+    fixed = int(np.count_nonzero(shift_sd <= max_shift_sd_m))
+    warnings = []
+    if fixed < 2:
+        free = axes[:, 0]
+        bearing = float(np.degrees(np.arctan2(free[1], free[0])) % 180.0)
+        held = ("nothing both halves see fixes it, so it is kept at no shift and may be out by as much as the "
+                "scanner moved between the halves" if shift_sd[0] > 1.0 else
+                f"the walls both halves see fix it only to +-{shift_sd[0] * 100:.1f} cm")
+        warnings.append({"code": "registration_unconstrained", "message": (
+            f"the second half's shift along the bearing {bearing:.0f} degrees (in the first scan's levelled "
+            f"frame) is uncertain: {held} ({len(pairs)} shared wall line(s))")})
     translation = np.array([shift[0], shift[1], a_floor - b_floor])
-    result = RegistrationResult(float(np.degrees(theta)), translation, residual, overlap, len(pairs), fixed)
+    result = RegistrationResult(float(np.degrees(theta)), translation, residual, inliers, len(pairs), fixed,
+                                warnings=warnings)
     result.figures = {"rotation_deg": round(result.rotation_deg, 4),
                       "translation_m": [round(float(v), 4) for v in translation],
-                      "residual_m": round(residual, 4), "overlap_points": overlap,
-                      "matched_walls": len(pairs), "fixed_directions": fixed}
+                      "residual_m": round(residual, 4), "inlier_points": inliers,
+                      "matched_walls": len(pairs), "fixed_directions": fixed,
+                      "shift_sd_m": [round(float(v), 4) if np.isfinite(v) and v < 1.0 else None for v in shift_sd]}
     return result
 
 
@@ -171,28 +198,65 @@ def _shift_from_wall_offsets(a_lines, b_lines, theta, max_offset, parallel_deg=2
     return shift, agreeing or chosen, fixed
 
 
-def _refine_shift(pairs, theta, shift, iterations, prior=1e-3):
-    """Gauss-Newton on the shift alone, with a weak prior at the start: each matched B line's
-    points onto its A line. The turn stays the wall directions' vote: the few short lines two
-    halves share fix it worse than every line's direction does (up to 1.9 degrees of drift when it
-    was refined with the shift). The prior holds a direction the shared walls leave free.
-    Returns (shift, rms, points matched)."""
-    start = shift.copy()
-    rot = rotation_z(theta)[:2, :2]
-    rms, count = 0.0, 0
+def _refine_on_shared_walls(pairs, theta, shift, theta_sigma, range_noise, iterations=30, hold=1e-3):
+    """Gauss-Newton on the turn, the shift and every shared wall's own line at once: each matched
+    pair is one wall, and both halves' points lie on it (A's as they are, B's turned and shifted).
+
+    Fitting B's points to the line A fitted to its own part extrapolates that line along the wall:
+    A often sees only a short stretch beside the split between the halves, whose direction is
+    a few tenths of a degree off, and over the two or three metres to B's stretch that is a
+    centimetre. The wall fitted to both stretches at once has their whole length as its
+    baseline. Residuals are in units of the range noise at each point's range, with Tukey
+    weights (clutter before a wall, mixed pixels). The turn is held near the wall directions'
+    vote (`theta_sigma`): the few shared walls fix it worse than every line's direction does.
+    The shift is held weakly at its seed, so a direction the shared walls leave free stays there.
+    Returns (turn, shift, information matrix of the shift from the walls alone, rms of the inliers
+    in metres, inlier points, robust scale of the normalised residuals)."""
+    walls = len(pairs)
+    x = np.concatenate([[theta], shift] + [[np.arctan2(la.normal[1], la.normal[0]), la.offset] for la, _ in pairs])
+    seed = x.copy()
+    sigmas = [(_range_sigma(la.points, range_noise), _range_sigma(lb.points, range_noise)) for la, lb in pairs]
+    turn_prior = np.zeros(len(x))
+    turn_prior[0] = 1.0 / theta_sigma ** 2
     for _ in range(iterations):
-        residuals, jacobians = [], []
-        for la, lb in pairs:
-            residuals.append(la.distance(lb.points @ rot.T + shift))
-            jacobians.append(np.tile(la.normal, (len(lb.points), 1)))
-        r, jac = np.concatenate(residuals), np.vstack(jacobians)
-        count = len(r)
-        w = 1.0 / np.maximum(1.0, np.abs(r) / 0.03)  # Huber: stray points count less
-        h = jac.T @ (w[:, None] * jac)
-        lam = prior * np.trace(h)
-        step = np.linalg.solve(h + lam * np.eye(2), -(jac.T @ (w * r) + lam * (shift - start)))
-        shift = shift + step
-        rms = float(np.sqrt(np.average(r ** 2, weights=w)))
-        if np.abs(step).max() < 1e-7:
+        rot = rotation_z(x[0])[:2, :2]
+        jacobians, residuals, weights, scales = [], [], [], []
+        for k, (la, lb) in enumerate(pairs):
+            phi, col = x[3 + 2 * k], 3 + 2 * k
+            normal, along = np.array([np.cos(phi), np.sin(phi)]), np.array([-np.sin(phi), np.cos(phi)])
+            b_turned = lb.points @ rot.T
+            b_moved = b_turned + x[1:3]
+            r_a, r_b = la.points @ normal - x[col + 1], b_moved @ normal - x[col + 1]
+            j_a = np.zeros((len(r_a), len(x)))
+            j_a[:, col], j_a[:, col + 1] = la.points @ along, -1.0
+            j_b = np.zeros((len(r_b), len(x)))
+            j_b[:, 0] = b_turned @ np.array([normal[1], -normal[0]])  # d(normal . R b)/d turn
+            j_b[:, 1:3] = normal
+            j_b[:, col], j_b[:, col + 1] = b_moved @ along, -1.0
+            sigma = np.concatenate(sigmas[k])
+            z = np.concatenate([r_a, r_b]) / sigma
+            scale = max(1.4826 * float(np.median(np.abs(z))), 0.3)
+            u = z / (4.685 * scale)
+            weights.append(np.where(np.abs(u) < 1, (1 - u ** 2) ** 2, 0.0) / sigma ** 2)
+            jacobians += [j_a, j_b]
+            residuals += [r_a, r_b]
+            scales.append(scale)
+        jac, r, w = np.vstack(jacobians), np.concatenate(residuals), np.concatenate(weights)
+        h = jac.T @ (w[:, None] * jac) + np.diag(turn_prior)
+        shift_hold = np.zeros(len(x))
+        shift_hold[1:3] = hold * np.trace(h[1:3, 1:3])
+        step = np.linalg.solve(h + np.diag(shift_hold), -(jac.T @ (w * r) + (turn_prior + shift_hold) * (x - seed)))
+        x = x + step
+        if np.abs(step).max() < 1e-8:
             break
-    return shift, rms, count
+    # What the walls (and the turn's prior) tell of the shift once the turn and every wall's line
+    # are free too: the Schur complement of the shift's block.
+    rest = [0] + list(range(3, len(x)))
+    information = h[1:3, 1:3] - h[1:3][:, rest] @ np.linalg.solve(h[np.ix_(rest, rest)], h[rest][:, 1:3])
+    inliers = w > 0
+    rms = float(np.sqrt(np.mean(r[inliers] ** 2)))
+    return float(x[0]), x[1:3], information, rms, int(inliers.sum()), float(np.median(scales))
+
+
+def _range_sigma(xy, range_noise):
+    return range_noise[0] + range_noise[1] * np.linalg.norm(xy, axis=1)

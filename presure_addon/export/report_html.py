@@ -95,7 +95,7 @@ REGISTRATION_WORDS = {
     "rotation_deg": ("turn of the second half scan beyond the 180° it was turned by hand", "°"),
     "translation_m": ("shift of the second half scan (x, y, z)", "m"),
     "residual_m": ("remaining misfit of the walls both halves see (RMS)", "m"),
-    "overlap_points": ("wall points both halves see, used for the fit", "points"),
+    "inlier_points": ("points on the walls both halves see that the fit kept", "points"),
     "reference_walls": ("pairs of side walls the first estimate used", "walls"),
 }
 
