@@ -42,6 +42,9 @@ class RegistrationResult:
     inlier_points: int  # points of both halves on the shared walls that the fit kept
     matched_walls: int  # wall lines of the second half matched to one of the first's
     fixed_directions: int  # 2: the shared walls fix the shift; 1 or 0: the rest is the prior's
+    # Bearing (degrees, 0-180, in SCAN_A's levelled frame) of the direction the shared walls fix
+    # worst, when they fix it worse than max_shift_sd_m; None when they fix both.
+    free_bearing_deg: float | None = None
     warnings: list = field(default_factory=list)  # sanity.warning-style {code, message} dicts
     figures: dict = field(default_factory=dict)
 
@@ -88,7 +91,7 @@ def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error
     strength, axes = np.linalg.eigh(information)
     shift_sd = scale / np.sqrt(np.maximum(strength, 1e-12))
     fixed = int(np.count_nonzero(shift_sd <= max_shift_sd_m))
-    warnings = []
+    warnings, bearing = [], None
     if fixed < 2:
         free = axes[:, 0]
         bearing = float(np.degrees(np.arctan2(free[1], free[0])) % 180.0)
@@ -100,7 +103,7 @@ def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error
             f"frame) is uncertain: {held} ({len(pairs)} shared wall line(s))")})
     translation = np.array([shift[0], shift[1], a_floor - b_floor])
     result = RegistrationResult(float(np.degrees(theta)), translation, residual, inliers, len(pairs), fixed,
-                                warnings=warnings)
+                                bearing, warnings)
     result.figures = {"rotation_deg": round(result.rotation_deg, 4),
                       "translation_m": [round(float(v), 4) for v in translation],
                       "residual_m": round(residual, 4), "inlier_points": inliers,
