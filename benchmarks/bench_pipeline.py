@@ -39,29 +39,35 @@ def f1(pred, true):
     return 2 * tp / max(np.count_nonzero(pred) + np.count_nonzero(true), 1)
 
 
-def score_room(name, model: RoomModel, labels, rotation_deg, seconds, translation=None) -> dict:
+def score_room(name, model: RoomModel, labels, rotation_deg, seconds, translation=None, registration=None) -> dict:
     """One quality row of a sample room (its truth read from sample_scans/)."""
     truth = json.loads((SAMPLES / f"{name}.truth.json").read_text())
     true = np.loadtxt(SAMPLES / f"{name}.truth.labels", dtype=int)
     return score_model(name, truth["model"], truth["asbuilt"], truth["registration"], true, model, labels,
-                       rotation_deg, seconds, translation)
+                       rotation_deg, seconds, translation, registration)
 
 
 def score_model(name, tm: dict, asb: dict, true_registration, true, model: RoomModel, labels, rotation_deg,
-                seconds, translation=None) -> dict:
+                seconds, translation=None, registration=None) -> dict:
     """One quality row: `model` in SCAN_A's levelled frame (where the truth `tm`, a RoomModel dict,
     is), `labels` per input point (SCAN_A then SCAN_B) against the `true` ones, `rotation_deg` and
     `translation` the registration's turn after the half turn and shift (None for one scan),
-    `seconds` the time the conversion took."""
+    `seconds` the time the conversion took, `registration` the report's registration figures (for
+    the directions its shift is fixed in)."""
     fp_true = np.array(tm["footprint"])
     corners = [np.linalg.norm(fp_true - c, axis=1).min() for c in model.footprint]
     ceil_err = max(min(abs(c.height - t["height"]) for c in model.ceilings) for t in tm["ceilings"])
     structure_t, structure_p = np.isin(true, (2, 3, 4, 5)), np.isin(labels, (2, 3, 4, 5))
     cols_found = sum(any(g2.polygon_iou(c.polygon, np.array(t)) > 0.3 for c in model.columns)
                      for t in tm["columns"])
-    shift_err = float("nan")
+    shift_err = fixed_err = float("nan")
     if true_registration and translation is not None:
-        shift_err = 100 * float(np.linalg.norm(np.asarray(translation[:2]) - true_registration["translation"]))
+        error = np.asarray(translation[:2]) - true_registration["translation"]
+        shift_err = 100 * float(np.linalg.norm(error))
+        free = registration.get("free_bearing_deg") if registration else None
+        # The error in the directions the shared walls fix: all of it, or across the free one.
+        fixed_err = shift_err if free is None else 100 * abs(float(error @ [-np.sin(np.radians(free)),
+                                                                            np.cos(np.radians(free))]))
     return {
         "room": name,
         "iou": g2.polygon_iou(model.footprint, fp_true),
@@ -77,6 +83,8 @@ def score_model(name, tm: dict, asb: dict, true_registration, true, model: RoomM
         "rotation_err_deg": (abs(rotation_deg - true_registration["rotation_deg"])
                              if true_registration and rotation_deg is not None else float("nan")),
         "shift_err_cm": shift_err,
+        "fixed_directions": registration["fixed_directions"] if registration else float("nan"),
+        "shift_fixed_err_cm": fixed_err,
         "seconds": seconds,
     }
 
@@ -94,7 +102,7 @@ def quality_row(name, params=PipelineParams()):
     res = Pipeline(room_scans(name), params).run_all()
     reg = res.report.get("registration")
     return score_room(name, res.model, res.labels, reg["rotation_deg"] if reg else None,
-                      res.report["timings_s"]["total"], reg["translation_m"] if reg else None)
+                      res.report["timings_s"]["total"], reg["translation_m"] if reg else None, reg)
 
 
 def class_rows(names=None):
@@ -117,13 +125,14 @@ def class_rows(names=None):
             reg = res.report.get("registration")
             yield score_model(name, sim.truth.to_dict(), asbuilt(sim.truth), sim.registration, sim.labels,
                               res.model, res.labels, reg["rotation_deg"] if reg else None,
-                              res.report["timings_s"]["total"], reg["translation_m"] if reg else None)
+                              res.report["timings_s"]["total"], reg["translation_m"] if reg else None, reg)
 
 
 QUALITY_COLUMNS = [("room", "{}"), ("iou", "{:.4f}"), ("corner_cm", "{:.2f}"), ("height_cm", "{:.2f}"),
                    ("ceiling_cm", "{:.2f}"), ("columns", "{}"), ("accuracy", "{:.3f}"), ("noise_recall", "{:.3f}"),
                    ("structure_lost", "{:.4f}"), ("f1_structure", "{:.4f}"), ("f1_clutter", "{:.3f}"),
-                   ("rotation_err_deg", "{:.3f}"), ("shift_err_cm", "{:.2f}"), ("seconds", "{:.2f}")]
+                   ("rotation_err_deg", "{:.3f}"), ("shift_err_cm", "{:.2f}"), ("fixed_directions", "{}"),
+                   ("shift_fixed_err_cm", "{:.2f}"), ("seconds", "{:.2f}")]
 
 
 def print_quality(rows):

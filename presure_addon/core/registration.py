@@ -29,7 +29,7 @@ from .errors import PipelineError
 from .frames import rotation_z
 from .noise import RANGE_NOISE
 from .normals import plan_normals
-from .walls import Line, detect_lines
+from .walls import Line, detect_lines, fit_line
 
 BAND = (1.0, 2.2)  # metres above the floor: walls, above most furniture
 
@@ -61,9 +61,15 @@ class RegistrationResult:
 
 
 def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error_deg=8.0,
-                    max_offset_m=0.15, range_noise=RANGE_NOISE, turn_sigma_deg=0.1,
+                    max_offset_m=0.15, range_noise=RANGE_NOISE, turn_sigma_deg=0.03,
                     max_shift_sd_m=0.005) -> RegistrationResult:
-    """Both halves levelled and cleaned, each in its own frame with the scanner at the origin."""
+    """Both halves levelled and cleaned, each in its own frame with the scanner at the origin.
+
+    `range_noise` (a, b: sigma = a + b * range metres) scales the robust weights. `turn_sigma_deg`
+    is how far the refinement may take the turn from the wall directions' vote: about that
+    vote's own precision in a rectangular room (many pairs of long parallel lines), where the
+    shared walls, often short in one half, fix it worse. `max_shift_sd_m`: a direction of the
+    shift known worse than this is reported as not fixed."""
     flip = rotation_z(np.pi)
     b_pts, b_nrm = b_pts @ flip.T, b_nrm @ flip.T
     a_lines = detect_lines(*_band(a_pts, a_nrm, a_floor))
@@ -72,7 +78,7 @@ def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error
         which = "first" if not a_lines else "second"
         raise PipelineError(f"cannot register the halves: no wall line found in the {which} half "
                             f"between {BAND[0]} and {BAND[1]} m above its floor")
-    theta = _turn_from_wall_directions(a_lines, b_lines, max_turn_error_deg)
+    theta = _turn_from_wall_directions(a_lines, b_lines, max_turn_error_deg, range_noise)
     if theta is None:
         raise PipelineError(f"the second scan does not fit the first: none of its {len(b_lines)} wall lines is "
                             f"within {max_turn_error_deg} degrees of parallel to one of the first's "
@@ -108,6 +114,7 @@ def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error
                       "translation_m": [round(float(v), 4) for v in translation],
                       "residual_m": round(residual, 4), "inlier_points": inliers,
                       "matched_walls": len(pairs), "fixed_directions": fixed,
+                      "free_bearing_deg": None if bearing is None else round(bearing, 1),
                       "shift_sd_m": [round(float(v), 4) if np.isfinite(v) and v < 1.0 else None for v in shift_sd]}
     return result
 
@@ -118,31 +125,76 @@ def _band(pts, nrm, floor_z):
     return pts[keep, :2], plan_normals(nrm[keep])
 
 
-def _angle_between(la: Line, lb: Line) -> float:
-    """Angle (radians) turning lb's direction onto la's, both taken modulo a half turn (eq. 5.1)."""
-    d = np.arctan2(la.direction[1], la.direction[0]) - np.arctan2(lb.direction[1], lb.direction[0])
+def _angle_between(direction_a, direction_b) -> float:
+    """Angle (radians) turning direction_b onto direction_a, both taken modulo a half turn (eq. 5.1)."""
+    d = np.arctan2(direction_a[1], direction_a[0]) - np.arctan2(direction_b[1], direction_b[0])
     return float((d + np.pi / 2) % np.pi - np.pi / 2)
 
 
-def _turn_from_wall_directions(a_lines, b_lines, max_deg, spread_deg=0.5, step_deg=0.05) -> float | None:
+def _turn_from_wall_directions(a_lines, b_lines, max_deg, range_noise, spread_deg=0.5,
+                               step_deg=0.05) -> float | None:
     """The turn most wall points agree on: a kernel density of the angles between every pair of
-    lines within `max_deg` of parallel, each weighted by the smaller line's points; then the
-    weighted mean of the angles near its peak."""
-    angles, weights = [], []
+    lines within `max_deg` of parallel, each weighted by the smaller line's points, picks the
+    peak; the turn is then the mean of the angles near it, each pair weighted by how well its
+    two lines' directions are known (robust refits: a short or scattered line counts little)."""
+    angles, weights, near_pairs = [], [], []
     for la in a_lines:
         for lb in b_lines:
-            d = _angle_between(la, lb)
+            d = _angle_between(la.direction, lb.direction)
             if abs(d) <= np.radians(max_deg):
                 angles.append(d)
                 weights.append(min(la.support, lb.support))
+                near_pairs.append((la, lb))
     if not angles:
         return None
     angles, weights = np.array(angles), np.array(weights, float)
     grid = np.radians(np.arange(-max_deg, max_deg + step_deg / 2, step_deg))
     density = (weights[None] * np.exp(-0.5 * ((grid[:, None] - angles[None]) / np.radians(spread_deg)) ** 2)).sum(1)
     peak = grid[int(np.argmax(density))]
-    near = np.abs(angles - peak) < np.radians(2 * spread_deg)
-    return float(np.average(angles[near], weights=weights[near]))
+    near = np.flatnonzero(np.abs(angles - peak) < np.radians(2 * spread_deg))
+    fits = {}
+    for k in near:
+        for line in near_pairs[k]:
+            if id(line) not in fits:
+                fits[id(line)] = _robust_direction(line.points, range_noise)
+    turns, precisions = [], []
+    for k in near:
+        (dir_a, info_a), (dir_b, info_b) = (fits[id(line)] for line in near_pairs[k])
+        turns.append(_angle_between(dir_a, dir_b))
+        precisions.append(1.0 / (1.0 / info_a + 1.0 / info_b))
+    return float(np.average(turns, weights=precisions))
+
+
+def _robust_direction(xy, range_noise, rounds=6):
+    """(unit direction, 1 / its angle's variance in rad^-2) of a wall line refitted with Tukey
+    weights in units of the range noise: heavy-tailed noise and a few clutter points tilt a
+    plain fit of a short line by tenths of a degree."""
+    sigma = _range_sigma(xy, range_noise)
+    weights = 1.0 / sigma ** 2
+    scale = 1.0
+    for _ in range(rounds):
+        normal, offset, _ = fit_line(xy, weights)
+        z = (xy @ normal - offset) / sigma
+        scale = _robust_scale(z)
+        weights = _tukey(z / scale) / sigma ** 2
+    normal, offset, _ = fit_line(xy, weights)
+    direction = np.array([-normal[1], normal[0]])
+    along = xy @ direction
+    centre = (weights * along).sum() / weights.sum()
+    return direction, float((weights * (along - centre) ** 2).sum() / scale ** 2)
+
+
+def _robust_scale(z, least=0.3) -> float:
+    """The spread of residuals `z` (in units of the range noise) from their median absolute value.
+    At least `least`: a rig quieter than the range noise says, or ranges rounded to a centimetre
+    (many residuals alike), must not make the weights reject points a few millimetres off."""
+    return max(1.4826 * float(np.median(np.abs(z))), least)
+
+
+def _tukey(z, c=4.685) -> np.ndarray:
+    """Tukey's biweight of residuals `z` in units of their scale: 1 at zero, 0 beyond `c`."""
+    u = z / c
+    return np.where(np.abs(u) < 1, (1 - u ** 2) ** 2, 0.0)
 
 
 def _continues(la: Line, pts_b, max_gap=2.5) -> bool:
@@ -238,9 +290,8 @@ def _refine_on_shared_walls(pairs, theta, shift, theta_sigma, range_noise, itera
             j_b[:, col], j_b[:, col + 1] = b_moved @ along, -1.0
             sigma = np.concatenate(sigmas[k])
             z = np.concatenate([r_a, r_b]) / sigma
-            scale = max(1.4826 * float(np.median(np.abs(z))), 0.3)
-            u = z / (4.685 * scale)
-            weights.append(np.where(np.abs(u) < 1, (1 - u ** 2) ** 2, 0.0) / sigma ** 2)
+            scale = _robust_scale(z)
+            weights.append(_tukey(z / scale) / sigma ** 2)
             jacobians += [j_a, j_b]
             residuals += [r_a, r_b]
             scales.append(scale)

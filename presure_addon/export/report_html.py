@@ -96,6 +96,10 @@ REGISTRATION_WORDS = {
     "translation_m": ("shift of the second half scan (x, y, z)", "m"),
     "residual_m": ("remaining misfit of the walls both halves see (RMS)", "m"),
     "inlier_points": ("points on the walls both halves see that the fit kept", "points"),
+    "matched_walls": ("wall lines both halves see", "walls"),
+    "fixed_directions": ("directions of the shift those walls fix (of 2)", ""),
+    "free_bearing_deg": ("bearing along which they fix the shift worst, when worse than 5 mm", "°"),
+    "shift_sd_m": ("uncertainty of the shift, weakest direction first (None: nothing fixes it)", "m"),
     "reference_walls": ("pairs of side walls the first estimate used", "walls"),
 }
 
