@@ -368,8 +368,12 @@ def test_cli_writes_every_format_for_every_sample_room(tmp_path):
                           "--formats", formats], cwd=REPO, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     names = sorted(p.stem[:-2] for p in SAMPLES.glob("*_a.txt"))  # room1_a.txt -> room1
-    # Only the converter speaks: a line per room and its files, none of Blender's console chatter.
-    assert run.stderr == ""
+    # Only the converter speaks: a line per room and its files, a line per warning its report lists
+    # (room4 and room5: their halves share parallel walls only), none of Blender's console chatter.
+    warned = [f"presure: warning: {n}: {w['message']}" for n in names
+              for w in json.loads((tmp_path / f"{n}.report.json").read_text())["warnings"]]
+    assert run.stderr.splitlines() == warned
+    assert sorted({line.split(":")[2].strip() for line in warned}) == ["room4", "room5"]
     assert [line.split(":")[0] for line in run.stdout.splitlines() if not line.startswith("  ")] == names
     suffixes = [".report.json", ".labels.txt", ".glb", ".ifc", ".plan.svg", ".cutaway.png", ".interior.png",
                 ".report.html"]

@@ -121,3 +121,18 @@ def test_turning_both_halves_alike_turns_the_shift_and_keeps_the_turn(turn_deg):
                             range_noise=rig.range_sigma)
     assert abs(after.rotation_deg - before.rotation_deg) < 0.01
     assert np.linalg.norm(after.translation - q @ before.translation) < 0.001
+
+
+@pytest.mark.parametrize("extra_turn_deg, extra_shift", [(4.0, (0.08, -0.03)), (-5.0, (-0.05, 0.07))])
+def test_a_second_half_turned_and_moved_further_registers_to_the_moved_truth(extra_turn_deg, extra_shift):
+    # The second half turned by 175-185 degrees and moved by up to 10 cm: its levelled points
+    # become Q b + s, so the true map onto the first half is R Q^T (b' - s) + t.
+    sim, a, (b_pts, b_nrm, b_floor), rig = _corner_halves("bottom-left, thesis rig")
+    q = rotation_z(np.radians(extra_turn_deg))
+    s = np.array([*extra_shift, 0.0])
+    result = register_halves(*a, b_pts @ q.T + s, b_nrm @ q.T, b_floor, range_noise=rig.range_sigma)
+    true_turn = sim.registration["rotation_deg"] - extra_turn_deg
+    true_map = rotation_z(np.radians(true_turn)) @ rotation_z(np.pi)
+    true_shift = np.array(sim.registration["translation"]) - (true_map @ s)[:2]
+    assert abs(result.rotation_deg - true_turn) <= 0.1
+    assert np.linalg.norm(result.translation[:2] - true_shift) <= 0.005

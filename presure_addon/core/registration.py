@@ -29,9 +29,13 @@ from .errors import PipelineError
 from .frames import rotation_z
 from .noise import RANGE_NOISE
 from .normals import plan_normals
+from .sanity import warning
 from .walls import Line, detect_lines, fit_line
 
 BAND = (1.0, 2.2)  # metres above the floor: walls, above most furniture
+# A shift direction known worse than this (standard deviation, metres) has no shared surface
+# across it: only the refinement's weak hold at the seed keeps it anywhere.
+UNFIXED_SD_M = 1.0
 
 
 @dataclass
@@ -41,7 +45,7 @@ class RegistrationResult:
     residual_m: float  # rms distance of the inlier points to their shared wall's line
     inlier_points: int  # points of both halves on the shared walls that the fit kept
     matched_walls: int  # wall lines of the second half matched to one of the first's
-    fixed_directions: int  # 2: the shared walls fix the shift; 1 or 0: the rest is the prior's
+    fixed_directions: int  # of the shift's two, those the shared walls fix to max_shift_sd_m
     # Bearing (degrees, 0-180, in SCAN_A's levelled frame) of the direction the shared walls fix
     # worst, when they fix it worse than max_shift_sd_m; None when they fix both.
     free_bearing_deg: float | None = None
@@ -83,7 +87,7 @@ def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error
         raise PipelineError(f"the second scan does not fit the first: none of its {len(b_lines)} wall lines is "
                             f"within {max_turn_error_deg} degrees of parallel to one of the first's "
                             f"{len(a_lines)} after the half turn")
-    shift, pairs, fixed = _shift_from_wall_offsets(a_lines, b_lines, theta, max_offset_m)
+    shift, pairs = _shift_from_wall_offsets(a_lines, b_lines, theta, max_offset_m)
     if not pairs:
         raise PipelineError(f"the second scan does not fit the first: no wall line of it continues one of the "
                             f"first's within {max_offset_m * 100:.0f} cm after the half turn")
@@ -92,8 +96,9 @@ def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error
     if residual > 0.05:
         raise PipelineError(f"the second scan does not fit the first: {residual * 100:.1f} cm residual "
                             f"on the structure they share")
-    # The shift's standard deviation along each principal direction of what the shared walls fix;
-    # one beyond `max_shift_sd_m` rests on no shared surface and is the seed's (no shift).
+    # The shift's standard deviation along each principal direction of what the shared walls fix,
+    # weakest first: one beyond `max_shift_sd_m` is not fixed, one beyond UNFIXED_SD_M rests on
+    # nothing the halves share and stays at the seed (no shift).
     strength, axes = np.linalg.eigh(information)
     shift_sd = scale / np.sqrt(np.maximum(strength, 1e-12))
     fixed = int(np.count_nonzero(shift_sd <= max_shift_sd_m))
@@ -102,11 +107,11 @@ def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error
         free = axes[:, 0]
         bearing = float(np.degrees(np.arctan2(free[1], free[0])) % 180.0)
         held = ("nothing both halves see fixes it, so it is kept at no shift and may be out by as much as the "
-                "scanner moved between the halves" if shift_sd[0] > 1.0 else
+                "scanner moved between the halves" if shift_sd[0] > UNFIXED_SD_M else
                 f"the walls both halves see fix it only to +-{shift_sd[0] * 100:.1f} cm")
-        warnings.append({"code": "registration_unconstrained", "message": (
+        warnings.append(warning("registration_unconstrained", (
             f"the second half's shift along the bearing {bearing:.0f} degrees (in the first scan's levelled "
-            f"frame) is uncertain: {held} ({len(pairs)} shared wall line(s))")})
+            f"frame) is uncertain: {held} ({len(pairs)} shared wall line(s))")))
     translation = np.array([shift[0], shift[1], a_floor - b_floor])
     result = RegistrationResult(float(np.degrees(theta)), translation, residual, inliers, len(pairs), fixed,
                                 bearing, warnings)
@@ -115,7 +120,7 @@ def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error
                       "residual_m": round(residual, 4), "inlier_points": inliers,
                       "matched_walls": len(pairs), "fixed_directions": fixed,
                       "free_bearing_deg": None if bearing is None else round(bearing, 1),
-                      "shift_sd_m": [round(float(v), 4) if np.isfinite(v) and v < 1.0 else None for v in shift_sd]}
+                      "shift_sd_m": [round(float(v), 4) if v <= UNFIXED_SD_M else None for v in shift_sd]}
     return result
 
 
@@ -205,7 +210,7 @@ def _continues(la: Line, pts_b, max_gap=2.5) -> bool:
 
 def _shift_from_wall_offsets(a_lines, b_lines, theta, max_offset, parallel_deg=2.0, max_gap=2.5, rounds=4,
                              min_spread=0.1, agree_m=0.03):
-    """(shift, matched pairs, directions fixed): the shift that puts each of the second half's
+    """(shift, matched pairs): the shift that puts each of the second half's
     lines (turned by `theta`) onto the first half's line it continues.
 
     A pair is the same wall when the lines are parallel, face the same way, lie within
@@ -233,7 +238,7 @@ def _shift_from_wall_offsets(a_lines, b_lines, theta, max_offset, parallel_deg=2
             candidates.append(options)
     shift = np.zeros(2)
     if not candidates:
-        return shift, [], 0
+        return shift, []
     for _ in range(rounds):
         chosen = [min(opts, key=lambda o: abs(o[0] @ shift - o[1])) for opts in candidates]
         normals = np.array([c[0] for c in chosen])
@@ -246,11 +251,10 @@ def _shift_from_wall_offsets(a_lines, b_lines, theta, max_offset, parallel_deg=2
         fixed_axes = axes[:, strength > min_spread * strength.sum()]
         rhs = (w[:, None] * normals * gaps[:, None]).sum(0)
         shift = fixed_axes @ ((fixed_axes.T @ rhs) / strength[strength > min_spread * strength.sum()])
-    fixed = fixed_axes.shape[1]
     # The pairs the shift fits are the shared walls; one it leaves centimetres off is a cabinet's
     # face or another wall that happened to lie near, and would pull the refinement after it.
     agreeing = [c for c in chosen if abs(c[0] @ shift - c[1]) < agree_m]
-    return shift, agreeing or chosen, fixed
+    return shift, agreeing or chosen
 
 
 def _refine_on_shared_walls(pairs, theta, shift, theta_sigma, range_noise, iterations=30, hold=1e-3):
@@ -267,7 +271,6 @@ def _refine_on_shared_walls(pairs, theta, shift, theta_sigma, range_noise, itera
     The shift is held weakly at its seed, so a direction the shared walls leave free stays there.
     Returns (turn, shift, information matrix of the shift from the walls alone, rms of the inliers
     in metres, inlier points, robust scale of the normalised residuals)."""
-    walls = len(pairs)
     x = np.concatenate([[theta], shift] + [[np.arctan2(la.normal[1], la.normal[0]), la.offset] for la, _ in pairs])
     seed = x.copy()
     sigmas = [(_range_sigma(la.points, range_noise), _range_sigma(lb.points, range_noise)) for la, lb in pairs]
