@@ -97,8 +97,9 @@ def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error
         raise PipelineError(f"the second scan does not fit the first: {residual * 100:.1f} cm residual "
                             f"on the structure they share")
     # The shift's standard deviation along each principal direction of what the shared walls fix,
-    # weakest first: one beyond `max_shift_sd_m` is not fixed, one beyond UNFIXED_SD_M rests on
-    # nothing the halves share and stays at the seed (no shift).
+    # weakest first: one beyond `max_shift_sd_m` is not fixed, one beyond UNFIXED_SD_M has no
+    # shared wall across it and stays at the seed (no shift). The floor on the strength keeps a
+    # direction with none at all finite (far beyond UNFIXED_SD_M).
     strength, axes = np.linalg.eigh(information)
     shift_sd = scale / np.sqrt(np.maximum(strength, 1e-12))
     fixed = int(np.count_nonzero(shift_sd <= max_shift_sd_m))
@@ -106,8 +107,8 @@ def register_halves(a_pts, a_nrm, a_floor, b_pts, b_nrm, b_floor, max_turn_error
     if fixed < 2:
         free = axes[:, 0]
         bearing = float(np.degrees(np.arctan2(free[1], free[0])) % 180.0)
-        held = ("nothing both halves see fixes it, so it is kept at no shift and may be out by as much as the "
-                "scanner moved between the halves" if shift_sd[0] > UNFIXED_SD_M else
+        held = ("no wall both halves see runs across it, so it is kept at no shift and may be out by as much "
+                "as the scanner moved between the halves" if shift_sd[0] > UNFIXED_SD_M else
                 f"the walls both halves see fix it only to +-{shift_sd[0] * 100:.1f} cm")
         warnings.append(warning("registration_unconstrained", (
             f"the second half's shift along the bearing {bearing:.0f} degrees (in the first scan's levelled "
