@@ -14,7 +14,8 @@ opening side; beyond that the detector looks for none.
 
 Per room: openings found / resolvable + spurious (+ unresolvable ones found
 all the same), kinds wrong, the median and worst error of the seen ends (cm),
-the share of the seen edges (ends, sill, head) within max(3 cm, their spacing),
+the share of the seen edges (ends, sill, head) within 3 cm (the issue's target) and within max(3 cm,
+their spacing),
 the worst error of a seen edge in spacings, edges reported unseen, and the
 detector's time.
 """
@@ -53,7 +54,7 @@ def score(name, seed, rig):
     scans = [Scan(h.points, f"{name}_{'ab'[k]}", "m", ["x", "y", "z"], {}) for k, h in enumerate(sim.halves)]
     result = Pipeline(scans).run_all()
     truth, found = sim.truth.openings, result.model.openings
-    row = {"found": 0, "resolvable": 0, "beyond": 0, "kind_wrong": 0, "ends": [], "ratios": [], "within": [],
+    row = {"found": 0, "resolvable": 0, "beyond": 0, "kind_wrong": 0, "ends": [], "ratios": [], "within": [], "within_target": [],
            "unseen": 0, "seconds": result.report["timings_s"]["openings"]}
     used = set()
     for t in truth:
@@ -83,6 +84,7 @@ def score(name, seed, rig):
                 row["ends"].append(error * 100)
             row["ratios"].append(error / spacing[edge])
             row["within"].append(error * 100 <= max(TARGET_CM, spacing[edge] * 100))
+            row["within_target"].append(error * 100 <= TARGET_CM)
     row["spurious"] = len(found) - len(used)
     return row
 
@@ -97,8 +99,8 @@ def main(argv):
     print(f"beams {args.beam_step:g} deg apart, {rig.pan_steps} servo steps a half turn; seeds "
           f"{' '.join(map(str, args.seeds))}")
     print("| room | found/resolvable+spurious (+beyond) | kinds wrong | ends median cm | ends worst cm |"
-          " edges within max(3 cm, spacing) | worst error in spacings | unseen edges | seconds |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          " edges within 3 cm | edges within max(3 cm, spacing) | worst error in spacings | unseen edges | seconds |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for name in args.rooms:
         rows = [score(name, seed, rig) for seed in args.seeds]
         total = {key: sum(r[key] for r in rows) for key in ("found", "resolvable", "spurious", "beyond", "kind_wrong",
@@ -106,8 +108,10 @@ def main(argv):
         ends = np.concatenate([r["ends"] for r in rows])
         ratios = np.concatenate([r["ratios"] for r in rows])
         within = np.concatenate([r["within"] for r in rows])
+        within_target = np.concatenate([r["within_target"] for r in rows])
         print(f"| {name} | {total['found']}/{total['resolvable']}+{total['spurious']} (+{total['beyond']}) | "
-              f"{total['kind_wrong']} | {np.median(ends):.1f} | {ends.max():.1f} | {100 * within.mean():.0f} % | "
+              f"{total['kind_wrong']} | {np.median(ends):.1f} | {ends.max():.1f} | {100 * within_target.mean():.0f} % | "
+              f"{100 * within.mean():.0f} % | "
               f"{ratios.max():.2f} | {total['unseen']} | {max(r['seconds'] for r in rows):.2f} |", flush=True)
 
 
