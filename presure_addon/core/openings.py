@@ -338,13 +338,14 @@ def _between(opening, hidden, axis, longest=round(BRIDGE / GRID)):
 
 
 def _median_extent(mask, seen, first) -> tuple[float, float, bool, bool]:
-    """(start, end, start seen, end seen) in metres along axis 0 of the samples a region takes: the median over the lines (axis 1)
-    it fills at least half as far as its fullest; edges between samples. Each end is the median over the lines
-    where the region ends against seen wall, if there are EDGE_LINES of them. Where it ends mostly against
-    something hidden before the wall (a desk below a sill), that end was not seen: the opening reaches at
-    least as far as its open samples, the farthest but a tenth of the lines (a stray beam)."""
+    """(start, end, start seen, end seen) in metres along axis 0 of the samples a region takes, edges between
+    samples, over the lines (axis 1) it fills at least half as far as its median line (a stray line filled far
+    along does not set the measure). Each end is the median over the lines where the region ends against
+    seen wall, if there are EDGE_LINES of them. Where it ends mostly against something hidden before the
+    wall (a desk below a sill), that end was not seen: the opening reaches at least as far as its open
+    samples, the farthest but a tenth of the lines (a stray beam)."""
     filled = mask.sum(axis=0)
-    lines = np.flatnonzero(filled >= 0.5 * filled.max())
+    lines = np.flatnonzero(filled >= 0.5 * np.median(filled[filled > 0]))
     starts = np.array([np.flatnonzero(mask[:, r])[0] for r in lines])
     ends = np.array([np.flatnonzero(mask[:, r])[-1] + 1 for r in lines])
     n = len(mask)
