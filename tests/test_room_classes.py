@@ -62,3 +62,25 @@ def test_heavy_tailed_rig_noise_has_unit_variance_and_heavier_tails():
     assert abs(student.std() - 1.0) < 0.05 and abs(gaussian.std() - 1.0) < 0.01
     # Beyond four sigma: 6e-5 of Gaussian draws, about 0.5 % of Student-t (3 dof, unit variance).
     assert np.mean(np.abs(gaussian) > 4) < 2e-4 < 2e-3 < np.mean(np.abs(student) > 4)
+
+
+def test_a_corner_hidden_from_floor_to_ceiling_is_where_its_walls_meet():
+    # A 10 x 7 m room whose station stands 0.22 m beside a desk's side panel (as the hall class's
+    # does): the panel hides the corner 7.2 m away, and 3.5 m of wall before it, at every height,
+    # in both halves; the walls either side are seen, and no beam went beyond them there.
+    from presure_addon.core.simulate.rooms import SimRoom, _desk
+    from conftest import scans_of
+
+    station = np.array([6.3, 3.64])
+    room = SimRoom("desk_by_rig", "Room with a desk beside the rig", np.array([[0, 0], [10, 0], [10, 7], [0, 7.0]]),
+                   2.7, np.array([*station, 0.45]), -24.0, full=True,
+                   furniture=_desk(station[0] - 0.9, station[1] + 0.4, 0.0) + _desk(1.2, 0.5, 0.0),
+                   turn_error_deg=2.0, turn_offset=(0.02, -0.03))
+    sim = simulate(room, seed=7)
+    result = Pipeline(scans_of(sim)).run_all()
+    truth = np.array(sim.truth.to_dict()["footprint"])
+    assert len(result.model.footprint) == 4
+    # Every true corner has a modelled one within 3 cm (the halves share only the long walls, so the
+    # shift along them is the registration prior's: about 2 cm here, which the short walls inherit).
+    assert max(np.linalg.norm(result.model.footprint - c, axis=1).min() for c in truth) < 0.03
+    assert "footprint_inferred" in [w["code"] for w in result.report["warnings"]]

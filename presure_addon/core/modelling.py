@@ -12,7 +12,8 @@ from .columns import detect_columns
 from .errors import PipelineError
 from .model import RoomModel, Wall
 from .normals import plan_normals
-from .walls import angular_coverage, detect_lines, footprint_from_lines, lines_from_polygon, refine_walls
+from .walls import (angular_coverage, detect_lines, footprint_from_lines, inlier_tolerance, lines_from_polygon,
+                    refine_walls)
 
 VERTICAL_NZ = 0.3  # |n_z| below this: a vertical surface
 HORIZONTAL_NZ = 0.9
@@ -129,7 +130,7 @@ def _footprint(lines, xy, coverage, attempts=6):
     lines = list(lines)
     for _ in range(attempts):
         corners, edge_lines = footprint_from_lines(lines, coverage)
-        if corners is not None and _plausible(corners, xy) and g2.is_simple(corners):
+        if corners is not None and _plausible(corners, edge_lines, lines, xy) and g2.is_simple(corners):
             return corners, edge_lines
         used = sorted({e for e in (edge_lines or []) if e >= 0}, key=lambda i: lines[i].support)
         if not used:
@@ -178,10 +179,39 @@ def _ceiling_evidence(corners, overhead, cell=0.25) -> int:
     return int(np.count_nonzero(inside & seen)) - int(np.count_nonzero(inside & ~seen))
 
 
-def _plausible(corners, xy, margin=1.0) -> bool:
-    """Corners within the scanned extent: parallel walls intersected far away are no room."""
+def _plausible(corners, edge_lines, lines, xy, margin=1.0) -> bool:
+    """Corners within the scanned extent, or hidden from the scanner: parallel walls intersected
+    far away are no room, but a corner that something near the station hides from floor to
+    ceiling (a desk's side panel beside the rig) lies beyond every return, where its walls meet."""
     lo, hi = xy.min(axis=0) - margin, xy.max(axis=0) + margin
-    return bool(np.all((corners >= lo) & (corners <= hi)))
+    for k, corner in enumerate(corners):
+        if np.all((corner >= lo) & (corner <= hi)):
+            continue
+        walls = {edge_lines[k - 1], edge_lines[k]} - {-1}
+        if not walls or not all(hidden_from_station(lines[i], corner, xy) for i in walls):
+            return False
+    return True
+
+
+def hidden_from_station(line, corner, xy, most_through=0.05) -> bool:
+    """Whether the scanner could not have seen `line` from its seen points on to `corner`: beams
+    were cast at those bearings and (all but `most_through` of them) stopped short of the line.
+    Beams returned from beyond it went through where the extrapolated wall would stand."""
+    seen = line.points @ line.direction
+    along = float(corner @ line.direction)
+    if seen.min() <= along <= seen.max():
+        return True
+    last_seen = line.anchor + (seen.max() if along > seen.max() else seen.min()) * line.direction
+    start, stop = np.arctan2(last_seen[1], last_seen[0]), np.arctan2(corner[1], corner[0])
+    width = np.angle(np.exp(1j * (stop - start)))
+    turn = np.angle(np.exp(1j * (np.arctan2(xy[:, 1], xy[:, 0]) - start)))
+    between = (turn * np.sign(width) >= 0) & (np.abs(turn) <= abs(width))
+    rays = xy[between] / np.linalg.norm(xy[between], axis=1)[:, None]
+    facing = rays @ line.normal
+    if not between.any() or np.any(facing <= 0):
+        return False
+    beyond = np.linalg.norm(xy[between], axis=1) > line.offset / facing + inlier_tolerance(xy[between])
+    return bool(np.mean(beyond) <= most_through)
 
 
 def _walls(corners, edge_lines, xy, tol=0.04) -> list[Wall]:
