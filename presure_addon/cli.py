@@ -102,7 +102,8 @@ def run_convert(args) -> int:
 
 def summary(name, report, written) -> str:
     room = report["room"]
-    parts = [f"{name}: {room['length']:.3f} x {room['width']:.3f} x {room['height']:.3f} m",
+    height = "(height unknown: no ceiling seen)" if room["height"] is None else f"{room['height']:.3f}"
+    parts = [f"{name}: {room['length']:.3f} x {room['width']:.3f} x {height} m",
              f"floor {room['floor_area']:.2f} m2", f"noise {report['noise_percent']:.2f}%",
              f"clutter {report['clutter_percent']:.2f}%"]
     if "registration" in report:

@@ -437,3 +437,30 @@ def test_every_export_entry_with_its_defaults_on_a_room_built_by_the_operators(f
     assert np.median(np.abs(height[label == 2] - truth["floor_z"])) < 0.015
     levels = truth["floor_z"] + np.array([c["height"] for c in truth["ceilings"]])
     assert np.median(np.abs(height[label == 3][:, None] - levels).min(axis=1)) < 0.015
+
+
+def test_a_room_with_no_ceiling_seen_has_walls_to_their_top_and_no_ceiling(fresh_file, tmp_path):
+    from presure_addon.blender import measure, scene_model
+    from presure_addon.core.model import RoomModel
+    from blender_fixtures import box_model
+
+    seen = box_model(height=2.62)  # 4 x 3 m; 2.62 m: where the scan's highest wall point was
+    model = RoomModel(seen.footprint, seen.floor_z, seen.ceilings, seen.walls, ceiling_seen=False)
+    room = built_room(fresh_file, model)
+    labels = sorted(o["presure_label"] for o in rooms.parts(room, "presure_label"))
+    assert labels == ["floor"] + ["wall"] * 4  # no ceiling surface drawn where none was seen
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    for wall in rooms.parts(room, "presure_wall"):
+        evaluated = wall.evaluated_get(depsgraph)
+        heights = {round((wall.matrix_world @ v.co).z - model.floor_z, 4) for v in evaluated.data.vertices}
+        assert max(heights) == pytest.approx(2.62)
+    dims = measure.dimensions(room, depsgraph)
+    assert dims["volume"] is None and dims["floor_area"] == pytest.approx(12.0)
+    back = scene_model.scene_model(room, depsgraph)  # what File > Export reads
+    assert not back.ceiling_seen and back.height == pytest.approx(2.62)
+    assert back.to_dict()["height"] is None and back.to_dict()["wall_top_seen"] == pytest.approx(2.62)
+    path = tmp_path / "office.glb"
+    export_room_gltf(room, path)
+    nodes = nodes_by_name(read_glb(path)[0])
+    assert not any(name.startswith("Ceiling") for name in nodes)
+    assert nodes["office"]["extras"]["presure_ceiling_seen"] in (False, 0)

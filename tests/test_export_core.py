@@ -11,7 +11,7 @@ from conftest import layered_model
 from presure_addon.core import geometry2d as g2
 from presure_addon.core.errors import ParameterError
 from presure_addon.core.io import read_scan
-from presure_addon.core.model import Opening
+from presure_addon.core.model import Ceiling, Opening, RoomModel
 from presure_addon.core.pipeline import Pipeline
 from presure_addon.export.colours import COLOURS
 from presure_addon.export.ifc import COVERING_DEPTH, room_ifc, write_ifc
@@ -331,9 +331,26 @@ def test_ifc_wall_fit_holds_only_measured_figures():
     f = room_ifc(layered_model(), "lab")
     for wall in f.by_type("IfcWall"):
         fit = ifc_element.get_psets(wall)["PreSuRe_ScanFit"]
-        assert set(fit) - {"id"} == {"Observed", "PointCount", "ThicknessAssumed"} and fit["PointCount"] == 50
+        assert set(fit) - {"id"} == {"Observed", "PointCount", "ThicknessAssumed", "HeightToCeiling"}
+        assert fit["PointCount"] == 50 and fit["HeightToCeiling"] is True
     scan_fit = ifc_element.get_psets(f.by_type("IfcSpace")[0])["PreSuRe_ScanFit"]
-    assert scan_fit["ScannerHeight"] == pytest.approx(0.45)
+    assert scan_fit["ScannerHeight"] == pytest.approx(0.45) and scan_fit["CeilingSeen"] is True
+
+
+def test_ifc_of_a_room_with_no_ceiling_seen_has_walls_to_their_top_and_no_height():
+    seen = layered_model()
+    top = 2.58  # the highest wall point the scan saw
+    model = RoomModel(seen.footprint, seen.floor_z, [Ceiling(top, seen.footprint)], seen.walls, ceiling_seen=False)
+    f = room_ifc(model, "lab")
+    assert not f.by_type("IfcCovering") and not f.by_type("IfcRelCoversSpaces")
+    for wall in f.by_type("IfcWall"):
+        psets = ifc_element.get_psets(wall)
+        assert psets["Qto_WallBaseQuantities"]["Height"] == pytest.approx(top)
+        assert psets["PreSuRe_ScanFit"]["HeightToCeiling"] is False
+    space = ifc_element.get_psets(f.by_type("IfcSpace")[0])
+    assert space["PreSuRe_ScanFit"]["CeilingSeen"] is False
+    assert not {"Height", "GrossVolume", "NetVolume"} & set(space["Qto_SpaceBaseQuantities"])
+    assert space["Qto_SpaceBaseQuantities"]["NetFloorArea"] == pytest.approx(6 * 4 - 3 * 1.5)  # the L, no column
 
 
 def test_ifc_openings_void_their_walls_and_are_filled(tmp_path):

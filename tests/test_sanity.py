@@ -135,3 +135,37 @@ def test_a_room_taller_than_long_and_than_a_storey_is_refused(dims, refused_):
             sanity.check_model(model, ceiling, labels)
     else:
         assert sanity.check_model(model, ceiling, labels) == []
+
+
+def test_a_scan_with_no_ceiling_is_a_warning_with_no_height(tmp_path):
+    # Room 5 (8.2 x 6.1 m trapezium, 2.85 m high) with every ceiling return taken out of both halves.
+    truth = json.loads((SAMPLES / "room5.truth.json").read_text())
+    labels = np.loadtxt(SAMPLES / "room5.truth.labels", dtype=int)
+    scans, start = [], 0
+    for name in truth["scans"]:
+        points = np.loadtxt(SAMPLES / name, skiprows=3)
+        scans.append(tmp_path / name)
+        np.savetxt(scans[-1], points[labels[start:start + len(points)] != CEILING], fmt="%.2f")
+        start += len(points)
+    done = convert(*scans, "-o", tmp_path / "out", "--name", "room5", "--formats", "json,svg,ifc,html",
+                   "--asbuilt", "8.2", "6.1", "2.85", "-q")
+    assert done.returncode == 0, done.stderr
+    report = json.loads((tmp_path / "out" / "room5.report.json").read_text())
+    codes = [w["code"] for w in report["warnings"]]
+    assert "no_ceiling" in codes and "ceiling_barely_seen" not in codes
+    room = report["room"]
+    assert room["height"] is None and room["volume"] is None and room["ceilings"] == []
+    # The outline does not need the ceiling: every true corner within 2 cm of a modelled one.
+    model_corners = np.array(room["footprint"])
+    assert max(np.linalg.norm(model_corners - c, axis=1).min() for c in np.array(truth["model"]["footprint"])) < 0.02
+    # The walls are drawn to the highest wall return: the true ceiling, give or take its range noise.
+    assert abs(room["wall_top_seen"] - 2.85) < 0.05  # within the range noise of the far walls
+
+    assert all(w["height"] == room["wall_top_seen"] for w in room["walls"])
+    # The accuracy is the mean of length and width only: the height is not scored.
+    assert set(report["assessment"]["accuracy_per_dimension"]) == {"length", "width"}
+    assert report["assessment"]["model"]["height"] is None
+    ifc = (tmp_path / "out" / "room5.ifc").read_text()
+    assert "IFCWALL(" in ifc and "IFCCOVERING(" not in ifc
+    assert "height unknown (no ceiling seen" in (tmp_path / "out" / "room5.plan.svg").read_text()
+    assert "unknown: no ceiling seen" in (tmp_path / "out" / "room5.report.html").read_text()

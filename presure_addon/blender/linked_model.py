@@ -36,12 +36,14 @@ def build_model(room, model, *, source_scan="", floor_points=0):
     """Replace the room's model by `model`; returns the new surface objects."""
     rooms.remove_objects([obj for key in MODEL_KEYS for obj in rooms.parts(room, key)])
     built = _LinkedModel(room, model, source_scan)
-    surfaces = built.ceilings() + built.columns() + built.walls() + [built.floor(floor_points)]
+    surfaces = (built.ceilings() if model.ceiling_seen else []) + built.columns() + built.walls() + [
+        built.floor(floor_points)]
     built.bind_hooks()
     built.thicken_walls()
     surfaces += built.openings()
     room["floor_z"] = float(model.floor_z)
     room[CORNER_COUNT_KEY] = len(model.footprint)
+    room[rooms.CEILING_SEEN_KEY] = bool(model.ceiling_seen)
     rooms.set_level_heights(room, [c.height for c in built.levels])
     return surfaces
 

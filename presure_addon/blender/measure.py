@@ -20,7 +20,8 @@ NODE_GROUP = "PreSuRe Dimension"
 
 
 def dimensions(room, depsgraph):
-    """Current height, wall lengths, floor area and volume of the room's model (metres)."""
+    """Current height, wall lengths, floor area and volume of the room's model (metres); volume
+    None where no ceiling was seen (the height is then the walls' drawn top)."""
     inverse = room.matrix_world.inverted()
     corners = {obj["presure_corner"]: inverse @ obj.matrix_world.translation
                for obj in rooms.parts(room, "presure_corner")}
@@ -40,7 +41,8 @@ def dimensions(room, depsgraph):
         "height": float(room.get("height", 0.0)),
         "walls": [(w.name, length) for w, length in zip(walls, lengths)],
         "floor_area": floor_area,
-        "volume": sum(a * h for a, h in ceilings) - sum(a * h for a, h in columns),
+        "volume": (sum(a * h for a, h in ceilings) - sum(a * h for a, h in columns)
+                   if room.get(rooms.CEILING_SEEN_KEY, True) else None),
     }
 
 
@@ -96,7 +98,11 @@ def update_properties(room, depsgraph):
             continue
         faces = obj.evaluated_get(depsgraph).data.polygons[:len(obj.data.polygons)]  # not a wall's Solidify
         obj["area"] = round(sum(p.area for p in faces), 4)
-    room["floor_area"], room["volume"] = round(dims["floor_area"], 4), round(dims["volume"], 4)
+    room["floor_area"] = round(dims["floor_area"], 4)
+    if dims["volume"] is None:
+        room.pop("volume", None)
+    else:
+        room["volume"] = round(dims["volume"], 4)
     return dims
 
 

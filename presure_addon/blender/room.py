@@ -65,6 +65,11 @@ def parts(room, key):
     return [obj for obj in collection_of(room).objects if key in obj]
 
 
+# On the room: False when the scan saw no ceiling. No ceiling surface is built, and the walls stand
+# to the level property "height", the highest wall point seen (their top, not the room's height).
+CEILING_SEEN_KEY = "presure_ceiling_seen"
+
+
 def level_key(level):
     """Room property holding ceiling level `level`'s height (0 = highest ceiling)."""
     return "height" if level == 0 else f"height_{level + 1}"

@@ -36,7 +36,8 @@ def problems(room):
     walls = {w["presure_wall"] for w in rooms.parts(room, "presure_wall")}
     found += [f"wall {index} was deleted" for index in range(count) if index not in walls]
     labels = {o["presure_label"] for o in rooms.parts(room, "presure_label")}
-    found += [f"the {label} was deleted" for label in ("floor", "ceiling") if label not in labels]
+    surfaces = ("floor", "ceiling") if room.get(rooms.CEILING_SEEN_KEY, True) else ("floor",)  # none built unseen
+    found += [f"the {label} was deleted" for label in surfaces if label not in labels]
     if not found and any(_orphans(obj) for obj in rooms.parts(room, "presure_label")):
         found.append("a control point of the model was deleted")
     return found
@@ -86,7 +87,7 @@ def repair(room, depsgraph):
                           not spanned or any(bool(w.get("observed", True)) for w in spanned),
                           float(spanned[0].get("thickness", WALL_THICKNESS)) if spanned else WALL_THICKNESS))
     model = RoomModel(model.footprint, model.floor_z, model.ceilings, walls, model.columns,
-                      any(not w.observed for w in walls))
+                      any(not w.observed for w in walls), ceiling_seen=model.ceiling_seen)
     rebuild(room, model)
     return model
 
@@ -114,12 +115,16 @@ def _read_model(room, depsgraph, skip_orphans=False):
     columns = [Column(plan_polygon(c), int(c.get("point_count", 0)))
                for c in sorted(parts["column"], key=lambda c: c["presure_column"])]
     ceilings = [c for c in ceilings if len(c.polygon) >= 3]
+    ceiling_seen = bool(room.get(rooms.CEILING_SEEN_KEY, True))
+    if not ceiling_seen and len(footprint) >= 3:  # no ceiling surface: the walls' top over the whole room
+        ceilings = [Ceiling(float(heights[0]), g2.ensure_ccw(footprint))]
     columns = [c for c in columns if len(c.polygon) >= 3]
     if not ceilings or len(footprint) < 3:
         raise PresureError(f"{room.name}: no model to export (run Model Room first)")
     partial = any(not w.observed for w in walls)
     openings = [] if skip_orphans else measure.openings_of(room)  # a repair rebuilds walls: they go
-    return RoomModel(footprint, float(room["floor_z"]), ceilings, walls, columns, partial, openings)
+    return RoomModel(footprint, float(room["floor_z"]), ceilings, walls, columns, partial, openings,
+                     ceiling_seen=ceiling_seen)
 
 
 def _orphans(surface):

@@ -35,12 +35,13 @@ def check_asbuilt(asbuilt) -> tuple[float, float, float]:
 def assess(model: RoomModel, noise_percent: float, clutter_percent: float, asbuilt=None) -> AssessmentResult:
     figures = {"noise_percent": round(noise_percent, 3), "clutter_percent": round(clutter_percent, 3)}
     length, width = model.length_width
-    measured = {"length": length, "width": width, "height": model.height}
-    figures["model"] = {k: round(v, 4) for k, v in measured.items()}
+    # With no ceiling seen the height is unknown: it is neither reported nor scored.
+    measured = {"length": length, "width": width, "height": model.height if model.ceiling_seen else None}
+    figures["model"] = {k: None if v is None else round(v, 4) for k, v in measured.items()}
     if asbuilt is not None:
         ref = dict(zip(("length", "width", "height"), check_asbuilt(asbuilt)))
-        per = {k: round(dimension_accuracy(measured[k], ref[k]), 3) for k in ref}
+        per = {k: round(dimension_accuracy(measured[k], ref[k]), 3) for k in ref if measured[k] is not None}
         figures["asbuilt"] = ref
         figures["accuracy_per_dimension"] = per
-        figures["accuracy_percent"] = round(sum(per.values()) / 3, 3)
+        figures["accuracy_percent"] = round(sum(per.values()) / len(per), 3)
     return AssessmentResult(figures)

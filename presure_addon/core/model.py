@@ -94,10 +94,13 @@ class RoomModel:
     columns: list[Column] = field(default_factory=list)
     partial: bool = False
     openings: list[Opening] = field(default_factory=list)
+    # False when no ceiling was seen: `ceilings` is then one region at the highest wall point seen,
+    # where the walls are drawn to, and the report gives no height and no volume.
+    ceiling_seen: bool = True
 
     @property
     def height(self) -> float:
-        """Highest ceiling above the floor."""
+        """Highest ceiling above the floor (with no ceiling seen: the walls' drawn top)."""
         return max(c.height for c in self.ceilings)
 
     @property
@@ -176,14 +179,15 @@ class RoomModel:
 
     def to_dict(self) -> dict:
         length, width = self.length_width
-        return {
+        seen = self.ceiling_seen
+        room = {
             "footprint": np.round(self.footprint, 4).tolist(),
             "floor_z": round(float(self.floor_z), 4),
-            "height": round(self.height, 4),
+            "height": round(self.height, 4) if seen else None,
             "ceilings": [
                 {"height": round(c.height, 4), "polygon": np.round(c.polygon, 4).tolist(), "points": c.point_count}
                 for c in self.ceilings
-            ],
+            ] if seen else [],
             "columns": [np.round(c.polygon, 4).tolist() for c in self.columns],
             "walls": [
                 {
@@ -201,13 +205,19 @@ class RoomModel:
             "length": round(length, 4),
             "width": round(width, 4),
             "floor_area": round(self.floor_area, 4),
-            "volume": round(self.volume, 4),
+            "volume": round(self.volume, 4) if seen else None,
             "partial": bool(self.partial),
         }
+        if not seen:
+            room["wall_top_seen"] = round(self.height, 4)
+        return room
 
     @classmethod
     def from_dict(cls, d: dict) -> "RoomModel":
         fp = np.asarray(d["footprint"], float)
+        seen = d.get("height") is not None
+        ceilings = ([Ceiling(float(c["height"]), np.asarray(c["polygon"], float), c.get("points", 0))
+                     for c in d["ceilings"]] if seen else [Ceiling(float(d["wall_top_seen"]), fp)])
         walls = [Wall(tuple(w["corners"]), w.get("points", 0), w.get("observed", True),
                       float(w.get("thickness", WALL_THICKNESS))) for w in d.get("walls", [])]
         if not walls:
@@ -216,13 +226,14 @@ class RoomModel:
         return cls(
             footprint=fp,
             floor_z=float(d["floor_z"]),
-            ceilings=[Ceiling(float(c["height"]), np.asarray(c["polygon"], float), c.get("points", 0)) for c in d["ceilings"]],
+            ceilings=ceilings,
             walls=walls,
             columns=[Column(np.asarray(c, float)) for c in d.get("columns", [])],
             partial=bool(d.get("partial", False)),
             openings=[Opening(o["kind"], int(o["wall"]), np.asarray(o["start"], float), np.asarray(o["end"], float),
                               float(o["sill"]), float(o["head"]), o.get("spacing"), tuple(o.get("unseen", ())))
                       for o in d.get("openings", [])],
+            ceiling_seen=seen,
         )
 
 

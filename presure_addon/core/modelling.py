@@ -10,7 +10,7 @@ from . import geometry2d as g2
 from .ceilings import ceiling_regions, detect_levels
 from .columns import detect_columns
 from .errors import PipelineError
-from .model import RoomModel, Wall
+from .model import Ceiling, RoomModel, Wall
 from .normals import plan_normals
 from .walls import (angular_coverage, detect_lines, footprint_from_lines, inlier_tolerance, lines_from_polygon,
                     refine_walls)
@@ -77,8 +77,12 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
     overhead = horizontal & (z > floor_z + 1.8)  # ceilings, not table tops
     facing = plan_normals(nrm)
     levels = detect_levels(z[horizontal], floor_z)
+    ceiling_seen = bool(levels)
+    if not ceiling_seen:
+        # No ceiling above the scanner: the walls are looked for up to the highest wall point seen.
+        levels = [float(z[vertical].max() - floor_z)] if vertical.any() else []
     if not levels:
-        raise PipelineError("no ceiling found: too few horizontal points above the scanner")
+        raise PipelineError("no ceiling and no wall found: too few horizontal or vertical points above the scanner")
     # A first guess of the levels sets the wall bands; they are found again inside the footprint.
     if envelope is not None:
         lines, edge_lines = lines_from_polygon(envelope.footprint, [w.observed for w in envelope.walls])
@@ -106,17 +110,21 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
     fit = vertical & WALL_REFIT.mask(z, floor_z, levels)
     corners, lines = refine_walls(corners, edge_lines, lines, xy[fit])
     corners, edge_lines = _simplified(corners, edge_lines, lines)
-    horizontal_above = overhead & g2.point_in_polygon(xy, corners)
-    levels = detect_levels(z[horizontal_above], floor_z) or levels
-    ceilings = ceiling_regions(corners, levels, xy[horizontal_above], z[horizontal_above] - floor_z)
-    model = RoomModel(corners, floor_z, ceilings, partial=partial)
+    if ceiling_seen:
+        horizontal_above = overhead & g2.point_in_polygon(xy, corners)
+        levels = detect_levels(z[horizontal_above], floor_z) or levels
+        ceilings = ceiling_regions(corners, levels, xy[horizontal_above], z[horizontal_above] - floor_z)
+    else:
+        levels = [_wall_top_seen(corners, xy, z, vertical, floor_z)]
+        ceilings = [Ceiling(levels[0], corners, 0)]
+    model = RoomModel(corners, floor_z, ceilings, partial=partial, ceiling_seen=ceiling_seen)
     model.columns = detect_columns(xy, z, vertical, corners, floor_z, floor_z + min(levels) - 0.05,
                                    model.ceiling_heights, facing)
     model.walls = _walls(corners, edge_lines, xy[fit])
     figures = {
         "wall_lines_found": len(lines),
         "corners": len(corners),
-        "ceiling_levels": [round(h, 4) for h in levels],
+        "ceiling_levels": [round(h, 4) for h in levels] if ceiling_seen else [],
         "columns": len(model.columns),
         "coverage": "partial" if partial else "full",
         "walls_found_in": band_used,
@@ -177,6 +185,13 @@ def _ceiling_evidence(corners, overhead, cell=0.25) -> int:
     ok = (ij >= 0).all(axis=1) & (ij[:, 0] < gx.shape[1]) & (ij[:, 1] < gx.shape[0])
     seen[ij[ok, 1] * gx.shape[1] + ij[ok, 0]] = True
     return int(np.count_nonzero(inside & seen)) - int(np.count_nonzero(inside & ~seen))
+
+
+def _wall_top_seen(corners, xy, z, vertical, floor_z) -> float:
+    """Height above the floor of the highest return on the footprint's walls: where a room
+    whose ceiling was not seen has its walls drawn to (what the scan shows of them, at least)."""
+    on_walls = vertical & (g2.distance_to_boundary(xy, corners) < inlier_tolerance(xy))
+    return float((z[on_walls] if on_walls.any() else z[vertical]).max() - floor_z)
 
 
 def _plausible(corners, edge_lines, lines, xy, margin=1.0) -> bool:

@@ -3,9 +3,9 @@
 A refusal is a ScanFileError or PipelineError (one line, exit 1): a scan larger than 100 m or smaller than 1 m
 in the units it was read in (a wrong --units), or a model taller than it is long and taller
 than a storey (the up axis is wrong: --axes). A scan with no floor below the scanner is refused
-by the levelling, one with no ceiling above it by the modelling. A warning is a {code, message}
-dict that the report lists and the command line prints: a unit guessed near the magnitude where
-detect_units changes its guess, a ceiling seen over little of the room.
+by the levelling. A warning is a {code, message} dict that the report lists and the command line
+prints: a unit guessed near the magnitude where detect_units changes its guess, no ceiling seen
+(the height is unknown), a ceiling seen over little of the room.
 """
 from __future__ import annotations
 
@@ -67,11 +67,15 @@ def _size(spans) -> str:
 
 
 def check_model(model: RoomModel, points, labels) -> list[dict]:
-    """Refuse a model whose up axis cannot be the room's; warn when the ceiling was hardly seen."""
+    """Refuse a model whose up axis cannot be the room's; warn when the ceiling was not or hardly seen."""
     length, _ = model.length_width
     if model.height > length and model.height > MAX_STOREY_M:
         raise PipelineError(f"the room is {model.height:.2f} m tall and only {length:.2f} m long: the scan's "
                             "up axis is not z (a wall taken for the floor?); give --axes")
+    if not model.ceiling_seen:
+        return [warning("no_ceiling", f"no ceiling was seen above the scanner: the room's height is unknown "
+                        f"(null in the report); its walls are drawn to the highest wall point seen, "
+                        f"{model.height:.2f} m above the floor")]
     cover = ceiling_cover(model, np.asarray(points)[np.asarray(labels) == CEILING])
     if cover < MIN_CEILING_COVER:
         return [warning("ceiling_barely_seen", f"the ceiling was seen over {100 * cover:.0f} % of the room; "

@@ -23,7 +23,9 @@ Quantities: Qto_SpaceBaseQuantities (net of columns, as RoomModel measures
 them), Qto_WallBaseQuantities, Qto_SlabBaseQuantities, Qto_CoveringBaseQuantities,
 Qto_ColumnBaseQuantities. Facility data: Pset_SpaceCommon,
 Pset_SpaceOccupancyRequirements and PreSuRe_FacilityData (notes); scan figures:
-PreSuRe_ScanFit on the space and each wall (only figures the scan measured).
+PreSuRe_ScanFit on the space and each wall (only figures the scan measured; CeilingSeen and
+HeightToCeiling false: no ceiling was seen, no covering is built and the walls and the space
+stop at the highest wall point seen, without height or volume quantities).
 """
 from __future__ import annotations
 
@@ -162,11 +164,13 @@ class _RoomIfc:
         self.extrusion(space, fp, 0.0, m.height)
         gross_area = g2.polygon_area(fp)
         perimeter = float(np.linalg.norm(np.roll(fp, -1, axis=0) - fp, axis=1).sum())
-        self.qto(space, "Qto_SpaceBaseQuantities", {
-            "Height": m.height, "FinishCeilingHeight": m.height, "GrossPerimeter": perimeter,
-            "NetPerimeter": perimeter, "GrossFloorArea": gross_area, "NetFloorArea": m.floor_area,
-            "GrossCeilingArea": gross_area, "NetCeilingArea": m.floor_area,
-            "GrossVolume": gross_area * m.height, "NetVolume": m.volume})
+        quantities = {"GrossPerimeter": perimeter, "NetPerimeter": perimeter, "GrossFloorArea": gross_area,
+                      "NetFloorArea": m.floor_area}
+        if m.ceiling_seen:  # else the height is unknown: the space is drawn to its walls' top, not measured
+            quantities.update({"Height": m.height, "FinishCeilingHeight": m.height, "GrossCeilingArea": gross_area,
+                               "NetCeilingArea": m.floor_area, "GrossVolume": gross_area * m.height,
+                               "NetVolume": m.volume})
+        self.qto(space, "Qto_SpaceBaseQuantities", quantities)
         self.pset(space, "Pset_SpaceCommon", {"Reference": self.name, "IsExternal": False})
         occupancy = self.facility.get("occupancy")
         self.pset(space, "Pset_SpaceOccupancyRequirements", {
@@ -179,7 +183,7 @@ class _RoomIfc:
             "AccuracyPercent": (r.get("assessment") or {}).get("accuracy_percent"),
             "RegistrationRotationDeg": registration.get("rotation_deg"),
             "RegistrationResidual": registration.get("residual_m"),
-            "ScannerHeight": -float(m.floor_z), "PartialScan": bool(m.partial)})
+            "ScannerHeight": -float(m.floor_z), "PartialScan": bool(m.partial), "CeilingSeen": bool(m.ceiling_seen)})
         return space
 
     def walls(self):
@@ -196,8 +200,10 @@ class _RoomIfc:
                 "Length": length, "Width": wall.thickness, "Height": height, "GrossSideArea": length * height,
                 "NetSideArea": length * height - voids})
             # The thickness is assumed (a scan from inside sees one face); point count and observed are measured.
+            # HeightToCeiling false: no ceiling was seen, the wall stops at the highest wall point seen.
             self.pset(element, "PreSuRe_ScanFit", {"Observed": bool(wall.observed), "PointCount": int(wall.point_count),
-                                                   "ThicknessAssumed": float(wall.thickness)})
+                                                   "ThicknessAssumed": float(wall.thickness),
+                                                   "HeightToCeiling": bool(m.ceiling_seen)})
             walls.append(element)
         return walls
 
@@ -246,7 +252,10 @@ class _RoomIfc:
         return slab
 
     def ceilings(self, space):
-        """One covering per ceiling level; a lower level's fills up to the main ceiling, closing the step."""
+        """One covering per ceiling level; a lower level's fills up to the main ceiling, closing the step.
+        None where no ceiling was seen: the walls stand open at the top of what the scan showed."""
+        if not self.model.ceiling_seen:
+            return []
         coverings, top = [], self.model.height
         for level, ceiling in enumerate(sorted(self.model.ceilings, key=lambda c: -c.height)):
             covering = self.element("IfcCovering", "Ceiling" if level == 0 else f"Ceiling.{level + 1:03d}", "CEILING")

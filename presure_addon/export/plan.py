@@ -229,9 +229,10 @@ class _Plan:
         x, y = MARGIN_MM, self.drawing_height + 17.0
         self.text((x, y), f"{self.name} — as-built plan, scale 1:{self.scale}", 4.2, anchor="start",
                   **{"class": "title"})
-        self.text((x, y + 6), f"length {f['length']:.2f} m, width {f['width']:.2f} m, height {f['height']:.2f} m, "
-                  f"floor area {f['floor_area']:.2f} m², volume {f['volume']:.2f} m³", 3.2, anchor="start",
-                  **{"class": "dimensions"})
+        height, volume = ((f"height {f['height']:.2f} m", f", volume {f['volume']:.2f} m³") if f["height"] is not None
+                          else (f"height unknown (no ceiling seen; walls drawn to {f['wall_top_seen']:.2f} m)", ""))
+        self.text((x, y + 6), f"length {f['length']:.2f} m, width {f['width']:.2f} m, {height}, "
+                  f"floor area {f['floor_area']:.2f} m²{volume}", 3.2, anchor="start", **{"class": "dimensions"})
         if self.model.partial:
             self.text((x, y + 11), "partial scan: the open side is closed along the scan's extent", 2.8,
                       anchor="start")

@@ -54,10 +54,15 @@ def _scans(report) -> str:
 
 
 def _room(room: dict) -> str:
+    unknown = "unknown: no ceiling seen"
     rows = [("length (longer side of the smallest rectangle around the floor)", room["length"], "m"),
-            ("width (its shorter side)", room["width"], "m"), ("height (floor to the highest ceiling)", room["height"], "m"),
-            ("floor area, less the columns", room["floor_area"], "m²"), ("volume", room["volume"], "m³"),
+            ("width (its shorter side)", room["width"], "m"),
+            ("height (floor to the highest ceiling)", unknown if room["height"] is None else room["height"], "m"),
+            ("floor area, less the columns", room["floor_area"], "m²"),
+            ("volume", unknown if room["volume"] is None else room["volume"], "m³"),
             ("ceiling levels", len(room["ceilings"]), ""), ("columns", len(room["columns"]), "")]
+    if room["height"] is None:
+        rows.append(("walls drawn to (the highest wall point seen)", room["wall_top_seen"], "m"))
     rows += [(f"wall {k + 1} length" + ("" if w["observed"] else " (open side, not scanned)"), w["length"], "m")
              for k, w in enumerate(room["walls"])]
     note = ("<p>Partial scan: the room is closed along the edge of what the scanner saw.</p>"

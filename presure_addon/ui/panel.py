@@ -51,6 +51,8 @@ def draw_model(layout, context):
     column = layout.column(align=True)
     for level in range(len(rooms.level_heights(room))):
         column.prop(room, f'["{rooms.level_key(level)}"]', text="Height" if level == 0 else f"Level {level + 1}")
+    if no_ceiling := not room.get(rooms.CEILING_SEEN_KEY, True):
+        column.label(text="No ceiling seen: walls drawn to the highest wall point seen", icon="INFO")
     dims = measure.dimensions(room, context.evaluated_depsgraph_get())
     box = layout.box().column(align=True)
     walls = {w.name: w for w in rooms.parts(room, "presure_wall")}
@@ -69,7 +71,8 @@ def draw_model(layout, context):
             width = measure.format_length(context.scene, measure.opening_of(room, opening).width)
             box.label(text=f"    {opening.name}: {width}", icon="MOD_BOOLEAN")
     box.label(text=f"Floor area: {measure.format_area(context.scene, dims['floor_area'])}")
-    box.label(text=f"Volume: {measure.format_volume(context.scene, dims['volume'])}")
+    box.label(text="Volume: unknown (no ceiling seen)" if no_ceiling
+              else f"Volume: {measure.format_volume(context.scene, dims['volume'])}")
     active = context.active_object
     if active is not None and active.type == "EMPTY" and "presure_label" in active:  # a door or window
         column = layout.column(align=True)
