@@ -220,12 +220,13 @@ def hidden_from_station(line, corner, xy, most_through=0.05) -> bool:
     start, stop = np.arctan2(last_seen[1], last_seen[0]), np.arctan2(corner[1], corner[0])
     width = np.angle(np.exp(1j * (stop - start)))
     turn = np.angle(np.exp(1j * (np.arctan2(xy[:, 1], xy[:, 0]) - start)))
-    between = (turn * np.sign(width) >= 0) & (np.abs(turn) <= abs(width))
-    rays = xy[between] / np.linalg.norm(xy[between], axis=1)[:, None]
-    facing = rays @ line.normal
+    reach = np.linalg.norm(xy, axis=1)
+    # Returns straight above or below the scanner have no bearing.
+    between = (turn * np.sign(width) >= 0) & (np.abs(turn) <= abs(width)) & (reach > 0)
+    facing = (xy[between] / reach[between, None]) @ line.normal
     if not between.any() or np.any(facing <= 0):
         return False
-    beyond = np.linalg.norm(xy[between], axis=1) > line.offset / facing + inlier_tolerance(xy[between])
+    beyond = reach[between] > line.offset / facing + inlier_tolerance(xy[between])
     return bool(np.mean(beyond) <= most_through)
 
 
