@@ -169,3 +169,17 @@ def test_a_scan_with_no_ceiling_is_a_warning_with_no_height(tmp_path):
     assert "IFCWALL(" in ifc and "IFCCOVERING(" not in ifc
     assert "height unknown (no ceiling seen" in (tmp_path / "out" / "room5.plan.svg").read_text()
     assert "unknown: no ceiling seen" in (tmp_path / "out" / "room5.report.html").read_text()
+
+
+def test_the_walls_top_is_their_highest_supported_return_not_a_lone_spike():
+    from presure_addon.core.modelling import _wall_top_seen
+
+    rng = np.random.default_rng(2)
+    corners = np.array([[-2.0, -1.5], [2.0, -1.5], [2.0, 1.5], [-2.0, 1.5]])
+    # 2,000 returns on the wall x = 2 from the floor (z = -0.45) up to 2.6 m above it, and one
+    # mixed pixel 30 cm higher: the walls stand to 2.6 m.
+    wall = np.column_stack([np.full(2000, 2.0), rng.uniform(-1.4, 1.4, 2000), rng.uniform(-0.45, 2.15, 2000)])
+    spike = np.array([[2.0, 0.3, 2.45]])
+    points = np.vstack([wall, spike])
+    top = _wall_top_seen(corners, points[:, :2], points[:, 2], np.ones(len(points), bool), -0.45)
+    assert abs(top - 2.6) < 0.01

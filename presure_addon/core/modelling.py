@@ -187,11 +187,16 @@ def _ceiling_evidence(corners, overhead, cell=0.25) -> int:
     return int(np.count_nonzero(inside & seen)) - int(np.count_nonzero(inside & ~seen))
 
 
-def _wall_top_seen(corners, xy, z, vertical, floor_z) -> float:
-    """Height above the floor of the highest return on the footprint's walls: where a room
-    whose ceiling was not seen has its walls drawn to (what the scan shows of them, at least)."""
+def _wall_top_seen(corners, xy, z, vertical, floor_z, support=5, spread=0.05) -> float:
+    """Height above the floor of the highest return on the footprint's walls with `support` more
+    within `spread` below it: where a room whose ceiling was not seen has its walls drawn to (what
+    the scan shows of them, at least). A lone spike above the walls is not their top."""
     on_walls = vertical & (g2.distance_to_boundary(xy, corners) < inlier_tolerance(xy))
-    return float((z[on_walls] if on_walls.any() else z[vertical]).max() - floor_z)
+    heights = np.sort(z[on_walls] if on_walls.any() else z[vertical]) - floor_z
+    if len(heights) <= support:
+        return float(heights[-1])
+    supported = heights[support:] - heights[:-support] <= spread
+    return float(heights[support:][supported][-1] if supported.any() else heights[-1])
 
 
 def _plausible(corners, edge_lines, lines, xy, margin=1.0) -> bool:
