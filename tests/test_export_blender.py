@@ -456,6 +456,9 @@ def test_a_room_with_no_ceiling_seen_has_walls_to_their_top_and_no_ceiling(fresh
         assert max(heights) == pytest.approx(2.62)
     dims = measure.dimensions(room, depsgraph)
     assert dims["volume"] is None and dims["floor_area"] == pytest.approx(12.0)
+    room["volume"] = 30.0  # left from a model that had a ceiling: Dimensions takes it away
+    measure.update_properties(room, depsgraph)
+    assert "volume" not in room and room["floor_area"] == pytest.approx(12.0)
     back = scene_model.scene_model(room, depsgraph)  # what File > Export reads
     assert not back.ceiling_seen and back.height == pytest.approx(2.62)
     assert back.to_dict()["height"] is None and back.to_dict()["wall_top_seen"] == pytest.approx(2.62)
