@@ -10,9 +10,10 @@ from . import geometry2d as g2
 from .ceilings import ceiling_regions, detect_levels
 from .columns import detect_columns
 from .errors import PipelineError
-from .model import RoomModel, Wall
+from .model import Ceiling, RoomModel, Wall
 from .normals import plan_normals
-from .walls import angular_coverage, detect_lines, footprint_from_lines, lines_from_polygon, refine_walls
+from .walls import (angular_coverage, detect_lines, footprint_from_lines, inlier_tolerance, lines_from_polygon,
+                    refine_walls)
 
 VERTICAL_NZ = 0.3  # |n_z| below this: a vertical surface
 HORIZONTAL_NZ = 0.9
@@ -76,8 +77,12 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
     overhead = horizontal & (z > floor_z + 1.8)  # ceilings, not table tops
     facing = plan_normals(nrm)
     levels = detect_levels(z[horizontal], floor_z)
+    ceiling_seen = bool(levels)
+    if not ceiling_seen:
+        # No ceiling above the scanner: the walls are looked for up to the highest wall point seen.
+        levels = [float(z[vertical].max() - floor_z)] if vertical.any() else []
     if not levels:
-        raise PipelineError("no ceiling found: too few horizontal points above the scanner")
+        raise PipelineError("no ceiling and no wall found: too few horizontal or vertical points above the scanner")
     # A first guess of the levels sets the wall bands; they are found again inside the footprint.
     if envelope is not None:
         lines, edge_lines = lines_from_polygon(envelope.footprint, [w.observed for w in envelope.walls])
@@ -105,17 +110,21 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
     fit = vertical & WALL_REFIT.mask(z, floor_z, levels)
     corners, lines = refine_walls(corners, edge_lines, lines, xy[fit])
     corners, edge_lines = _simplified(corners, edge_lines, lines)
-    horizontal_above = overhead & g2.point_in_polygon(xy, corners)
-    levels = detect_levels(z[horizontal_above], floor_z) or levels
-    ceilings = ceiling_regions(corners, levels, xy[horizontal_above], z[horizontal_above] - floor_z)
-    model = RoomModel(corners, floor_z, ceilings, partial=partial)
+    if ceiling_seen:
+        horizontal_above = overhead & g2.point_in_polygon(xy, corners)
+        levels = detect_levels(z[horizontal_above], floor_z) or levels
+        ceilings = ceiling_regions(corners, levels, xy[horizontal_above], z[horizontal_above] - floor_z)
+    else:
+        levels = [_wall_top_seen(corners, xy, z, vertical, floor_z)]
+        ceilings = [Ceiling(levels[0], corners, 0)]
+    model = RoomModel(corners, floor_z, ceilings, partial=partial, ceiling_seen=ceiling_seen)
     model.columns = detect_columns(xy, z, vertical, corners, floor_z, floor_z + min(levels) - 0.05,
                                    model.ceiling_heights, facing)
     model.walls = _walls(corners, edge_lines, xy[fit])
     figures = {
         "wall_lines_found": len(lines),
         "corners": len(corners),
-        "ceiling_levels": [round(h, 4) for h in levels],
+        "ceiling_levels": [round(h, 4) for h in levels] if ceiling_seen else [],
         "columns": len(model.columns),
         "coverage": "partial" if partial else "full",
         "walls_found_in": band_used,
@@ -129,7 +138,7 @@ def _footprint(lines, xy, coverage, attempts=6):
     lines = list(lines)
     for _ in range(attempts):
         corners, edge_lines = footprint_from_lines(lines, coverage)
-        if corners is not None and _plausible(corners, xy) and g2.is_simple(corners):
+        if corners is not None and _plausible(corners, edge_lines, lines, xy) and g2.is_simple(corners):
             return corners, edge_lines
         used = sorted({e for e in (edge_lines or []) if e >= 0}, key=lambda i: lines[i].support)
         if not used:
@@ -178,10 +187,52 @@ def _ceiling_evidence(corners, overhead, cell=0.25) -> int:
     return int(np.count_nonzero(inside & seen)) - int(np.count_nonzero(inside & ~seen))
 
 
-def _plausible(corners, xy, margin=1.0) -> bool:
-    """Corners within the scanned extent: parallel walls intersected far away are no room."""
+def _wall_top_seen(corners, xy, z, vertical, floor_z, support=5, spread=0.05) -> float:
+    """Height above the floor of the highest return on the footprint's walls with `support` more
+    within `spread` below it: where a room whose ceiling was not seen has its walls drawn to (what
+    the scan shows of them, at least). A lone spike above the walls is not their top."""
+    on_walls = vertical & (g2.distance_to_boundary(xy, corners) < inlier_tolerance(xy))
+    heights = np.sort(z[on_walls] if on_walls.any() else z[vertical]) - floor_z
+    if len(heights) <= support:
+        return float(heights[-1])
+    supported = heights[support:] - heights[:-support] <= spread
+    return float(heights[support:][supported][-1] if supported.any() else heights[-1])
+
+
+def _plausible(corners, edge_lines, lines, xy, margin=1.0) -> bool:
+    """Corners within the scanned extent, or hidden from the scanner: parallel walls intersected
+    far away are no room, but a corner that something near the station hides from floor to
+    ceiling (a desk's side panel beside the rig) lies beyond every return, where its walls meet."""
     lo, hi = xy.min(axis=0) - margin, xy.max(axis=0) + margin
-    return bool(np.all((corners >= lo) & (corners <= hi)))
+    for k, corner in enumerate(corners):
+        if np.all((corner >= lo) & (corner <= hi)):
+            continue
+        walls = {edge_lines[k - 1], edge_lines[k]} - {-1}
+        if not walls or not all(hidden_from_station(lines[i], corner, xy) for i in walls):
+            return False
+    return True
+
+
+def hidden_from_station(line, corner, xy, most_through=0.05) -> bool:
+    """Whether the scanner could not have seen `line` from its seen points on to `corner`: beams
+    were cast at those bearings and (all but `most_through` of them) stopped short of the line.
+    Beams returned from beyond it went through where the extrapolated wall would stand."""
+    seen = line.points @ line.direction
+    along = float(corner @ line.direction)
+    if seen.min() <= along <= seen.max():
+        return True
+    last_seen = line.anchor + (seen.max() if along > seen.max() else seen.min()) * line.direction
+    start, stop = np.arctan2(last_seen[1], last_seen[0]), np.arctan2(corner[1], corner[0])
+    width = np.angle(np.exp(1j * (stop - start)))
+    turn = np.angle(np.exp(1j * (np.arctan2(xy[:, 1], xy[:, 0]) - start)))
+    reach = np.linalg.norm(xy, axis=1)
+    # Returns straight above or below the scanner have no bearing.
+    between = (turn * np.sign(width) >= 0) & (np.abs(turn) <= abs(width)) & (reach > 0)
+    facing = (xy[between] / reach[between, None]) @ line.normal
+    if not between.any() or np.any(facing <= 0):
+        return False
+    beyond = reach[between] > line.offset / facing + inlier_tolerance(xy[between])
+    return bool(np.mean(beyond) <= most_through)
 
 
 def _walls(corners, edge_lines, xy, tol=0.04) -> list[Wall]:
