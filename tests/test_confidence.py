@@ -30,6 +30,12 @@ def run(name):
     return pipe, result, RoomModel.from_dict(truth["model"])
 
 
+def confidence_codes(report):
+    """The codes of the warnings this module's evidence raises, in order (registration, openings and sanity
+    warn of other things in the same list)."""
+    return [w["code"] for w in report["warnings"] if w["code"] in ("footprint_inferred", "free_space_leaves_room")]
+
+
 def inputs(pipe, result):
     """What assess_confidence reads: every point, its label, its station and its range."""
     return result.points, result.labels, np.array(pipe.origins)[result.source], pipe._ranges()
@@ -78,7 +84,7 @@ def test_a_wall_in_full_view_has_high_confidence_and_the_room_too():
     assert result.report["room"]["confidence"] >= 0.9
     # nothing inferred, no free space beyond the room (the end of a wall seen edge-on from the station is
     # too coarsely sampled for doors and windows: openings_unresolved, which says nothing of the outline)
-    assert [w for w in result.report["warnings"] if w["code"] != "openings_unresolved"] == []
+    assert confidence_codes(result.report) == []
 
 
 def test_the_closing_line_of_a_partial_scan_has_low_confidence():
@@ -190,7 +196,7 @@ def test_room5s_corners_behind_a_chair_are_warned_and_really_unseen():
     pipe, result, _ = run("room5")
     warnings = result.report["warnings"]
     # Chair backs 0.6-0.9 m from the rig hide the corners beyond them from floor to ceiling, in both halves.
-    assert [w["code"] for w in warnings if w["code"] != "openings_unresolved"] == ["footprint_inferred"] * 2
+    assert confidence_codes(result.report) == ["footprint_inferred"] * 2
     # Independently of the labels: hardly any input point lies within 0.2 m of the unseen stretches.
     model = result.model
     for evidence, wall in zip(pipe.confidence.walls, model.walls):
@@ -228,7 +234,7 @@ def test_a_cloud_reaching_into_other_spaces_is_a_warning(room):
     # The model is the room around the scanner, 5 x 4.4 m ...
     assert result.model.length_width == pytest.approx((5.0, 4.4), abs=0.05)
     # ... and the floor beyond it, seen through the openings, is over a third of its area.
-    assert [w["code"] for w in result.report["warnings"]] == ["free_space_leaves_room"]
+    assert confidence_codes(result.report) == ["free_space_leaves_room"]
 
 
 def test_a_door_into_a_corridor_is_not_several_rooms():
@@ -255,7 +261,7 @@ def test_each_warning_is_one_line_on_stderr(tmp_path):
     assert done.returncode == 0, done.stderr
     warnings = json.loads((tmp_path / "out" / "two_rooms.report.json").read_text())["warnings"]
     assert done.stderr == "".join(f"presure: warning: two_rooms: {w['message']}\n" for w in warnings)
-    assert [w["code"] for w in warnings] == ["free_space_leaves_room"]
+    assert confidence_codes({"warnings": warnings}) == ["free_space_leaves_room"]
 
 
 def test_the_second_pcl_scan_looks_into_the_adjoining_spaces(real_dir):
