@@ -96,15 +96,6 @@ def test_a_thin_pole_before_a_wall_is_kept():
     assert np.count_nonzero(keep & pole) / pole.sum() > 0.9
 
 
-def test_the_order_of_the_points_does_not_matter():
-    pts = simulated("room4").halves[0].points
-    order = np.random.default_rng(3).permutation(len(pts))
-    keep = remove_noise(pts).keep
-    shuffled = np.empty(len(pts), bool)
-    shuffled[order] = remove_noise(pts[order]).keep
-    assert np.array_equal(keep, shuffled)
-
-
 @pytest.mark.parametrize("room", ["room3", "room5"])
 def test_labels_find_the_noise_and_keep_structure_and_clutter(room):
     sim = simulated(room)

@@ -19,8 +19,9 @@ three physical facts, none tied to one scanner:
   two surfaces it straddles and lies on neither; multipath returns and spikes
   lie on no surface either.
 
-The beams beside a point are its k nearest in direction from the scanner (a
-KD-tree, not the file order), sorted into eight sectors of (azimuth,
+The beams beside a point are its k nearest in direction from the scanner (read
+from the scan grid where there is one, else from a KD-tree: scan_grid.py), sorted
+into eight sectors of (azimuth,
 elevation), the lattice a panning scanner samples: per sector the nearest beam
 and the one beyond it on that line, so that four lines of up to five beams cross
 at the point. A point is kept when
@@ -43,7 +44,8 @@ The tests run twice: the second pass leaves out what the first rejected, so that
 a surface's runs and planes are not fitted through the mixed pixels along its
 edges, and redoes only what that changes. Points beyond the room's envelope
 (seen through windows and doors) are found later against the room model
-(labels.py). Cost: one KD-tree query, O(n log n), and O(n) after it.
+(labels.py). Cost: O(n) on a scan grid (O(n log n) for the KD-tree of an
+unordered cloud), and O(n) after it.
 """
 from __future__ import annotations
 
@@ -52,7 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ParameterError
-from .normals import angular_neighbours
+from .scan_grid import beam_neighbours
 
 METHODS = ("neighbourhood", "histogram")
 # Range sigma a + b * range (m) of the thesis rig's SICK PLS 101 (+-50 mm at its working ranges,
@@ -107,14 +109,17 @@ def percent_removed(keep) -> float:
 
 
 def remove_noise(points, origin=(0.0, 0.0, 0.0), method="neighbourhood", k=10, range_noise=RANGE_NOISE,
-                 cell=0.25) -> NoiseResult:
-    """Clean one scan seen from `origin`; `range_noise` (a, b): the scanner's sigma = a + b * range metres."""
+                 cell=0.25, grid=None) -> NoiseResult:
+    """Clean one scan seen from `origin`; `range_noise` (a, b): the scanner's sigma = a + b * range metres.
+    `grid`: (fan, beam) index arrays where the file records the scan grid (an E57's column and row); else
+    the grid is recovered from the order of the points, and where it cannot be, the beams beside each point
+    are found on a KD-tree (scan_grid.py)."""
     pts = np.asarray(points, float)
     if method == "neighbourhood":
         if k < SECTORS:
             raise ParameterError(f"neighbourhood noise removal needs k >= {SECTORS} neighbours (got k={k})")
         check_range_noise(range_noise)
-        keep, beside = _neighbourhood(pts - np.asarray(origin, float), k, range_noise)
+        keep, beside = _neighbourhood(pts - np.asarray(origin, float), k, range_noise, grid)
         return NoiseResult(keep, method, beside=beside)
     if method == "histogram":
         if cell <= 0:
@@ -123,9 +128,9 @@ def remove_noise(points, origin=(0.0, 0.0, 0.0), method="neighbourhood", k=10, r
     raise ParameterError(f"unknown noise method {method!r}; choose one of {', '.join(METHODS)}")
 
 
-def _neighbourhood(rel, k, range_noise):
+def _neighbourhood(rel, k, range_noise, grid):
     n = len(rel)
-    beams = _Beams(rel, np.linalg.norm(rel, axis=1), k, range_noise)
+    beams = _Beams(rel, np.linalg.norm(rel, axis=1), k, range_noise, grid)
     test = _SurfaceTest(beams)
     first = test.decide(np.arange(n))
     # Second pass without what the first rejected. Only points whose best runs used a rejected beam
@@ -153,12 +158,12 @@ class _Beams:
     sums over neighbours add whole rows. Per-point arrays are filled on demand and only read where filled:
     they are allocated without being written, which at a million points is most of their cost."""
 
-    def __init__(self, rel, ranges, k, range_noise):
+    def __init__(self, rel, ranges, k, range_noise, grid):
         n = len(rel)
         azimuth = np.arctan2(rel[:, 1], rel[:, 0]) + np.pi
         elevation = np.arcsin(np.clip(rel[:, 2] / np.maximum(ranges, 1e-12), -1.0, 1.0))
         # The k nearest beams in direction (first column of the query: the point itself).
-        self.around = angular_neighbours(rel, np.zeros(3), k)[:, 1:].T.copy()  # (k, N)
+        self.around = beam_neighbours(rel, k, grid)[:, 1:].T.copy()  # (k, N)
         self.azimuth, self.elevation = azimuth.astype(np.float32), elevation.astype(np.float32)
         self.cos_el = np.cos(self.elevation)
         sigma = range_noise[0] + range_noise[1] * ranges

@@ -15,9 +15,14 @@ def angular_neighbours(points, origin, k, rows=None) -> np.ndarray:
     """Indices (N, k+1) of the k nearest beams in direction from `origin` (first column: the point),
     for every point or only for `rows`."""
     rel = np.asarray(points, float) - origin
-    dirs = rel / np.maximum(np.linalg.norm(rel, axis=1), 1e-9)[:, None]
+    dirs = unit_directions(rel)
     _, idx = cKDTree(dirs).query(dirs if rows is None else dirs[rows], k=min(k + 1, len(rel)), workers=-1)
     return idx
+
+
+def unit_directions(rel) -> np.ndarray:
+    """(N, 3) unit vectors along `rel` (a point at the origin stays zero)."""
+    return rel / np.maximum(np.linalg.norm(rel, axis=1), 1e-9)[:, None]
 
 
 def estimate_normals(points, origin=(0.0, 0.0, 0.0), k=8) -> np.ndarray:

@@ -126,8 +126,9 @@ class Pipeline:
             # Every range-dependent tolerance, beam direction and the free space a beam crosses
             # is measured from the scanner: move it to the origin.
             points = scan.points - np.asarray(station, float)
+            grid = (scan.extra["column"], scan.extra["row"]) if {"column", "row"} <= scan.extra.keys() else None
             noise = noise_stage.remove_noise(points, method=self.params.noise_method,
-                                             range_noise=self.params.range_noise)
+                                             range_noise=self.params.range_noise, grid=grid)
             keep = noise.keep
             if np.count_nonzero(keep) < 100:
                 raise PipelineError(f"{scan.path}: only {np.count_nonzero(keep)} points left after noise removal")
