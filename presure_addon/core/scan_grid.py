@@ -53,8 +53,20 @@ def beam_neighbours(rel, k, indices=None) -> np.ndarray:
         return angular_neighbours(rel, np.zeros(3), k)
     idx, unproved = _grid_neighbours(dirs, grid, k)
     if len(unproved):
-        idx[unproved] = angular_neighbours(rel, np.zeros(3), k, unproved)
+        _near_lines_tree(rel, grid, k, unproved, idx)
     return idx
+
+
+def _angles(dirs):
+    """Elevation, azimuth and length of the horizontal part of unit directions."""
+    return (np.arcsin(np.clip(dirs[:, 2], -1.0, 1.0)), np.arctan2(dirs[:, 1], dirs[:, 0]),
+            np.hypot(dirs[:, 0], dirs[:, 1]))
+
+
+def _turn(a, b):
+    """|a - b| for angles, wrapped to [0, pi]."""
+    d = np.abs(a - b) % (2 * np.pi)
+    return np.minimum(d, 2 * np.pi - d)
 
 
 def grid_from_order(dirs) -> ScanGrid | None:
@@ -64,29 +76,31 @@ def grid_from_order(dirs) -> ScanGrid | None:
     missing); a new fan starts where the elevation steps back, or where the azimuth jumps."""
     if len(dirs) < 16:
         return None
-    elevation = np.arcsin(np.clip(dirs[:, 2], -1.0, 1.0))
+    angles = elevation, azimuth, horizontal = _angles(dirs)
     steps = np.abs(np.diff(elevation))
     steps = steps[steps > 1e-9]
     if not len(steps):
         return None
     step = float(np.median(steps))  # most consecutive beams are one beam step apart
-    # The lattice's phase, from all beams at once (a circular mean of elevation in steps).
-    phase = np.angle(np.exp(2j * np.pi * elevation / step).mean()) / (2 * np.pi)
-    beam = np.rint(elevation / step - phase).astype(np.int64)
+    # The lattice's phase: the median offset of every beam from the first one's lattice.
+    offset = elevation / step
+    phase = offset[0] + np.median((offset - offset[0] + 0.5) % 1.0 - 0.5)
+    beam = np.rint(offset - phase).astype(np.int64)
     rise = np.diff(beam)
+    if not (rise != 0).any():
+        return None
     beam = beam if np.median(rise[rise != 0]) > 0 else -beam  # fans may be swept downward
     breaks = np.diff(beam) <= 0
     if not breaks.any():
         return None
-    azimuth = np.arctan2(dirs[:, 1], dirs[:, 0])
-    turn = np.abs(np.angle(np.exp(1j * np.diff(azimuth))))
-    steady = np.minimum(np.hypot(dirs[:-1, 0], dirs[:-1, 1]), np.hypot(dirs[1:, 0], dirs[1:, 1])) > 0.1
+    turn = _turn(azimuth[1:], azimuth[:-1])
+    steady = np.minimum(horizontal[:-1], horizontal[1:]) > 0.1
     # A new fan also starts where the azimuth jumps by more than half a pan step (away from the poles,
     # where azimuth is ill-defined): a fan whose upper beams are all missing, followed by one whose
     # lower beams are.
     pan_step = np.median(turn[breaks & steady]) if (breaks & steady).any() else np.inf
     fan = np.concatenate([[0], np.cumsum(breaks | (steady & (turn > 0.5 * pan_step)))])
-    return grid_from_indices(dirs, fan, beam)
+    return _checked(angles, fan, beam - beam.min())
 
 
 def grid_from_indices(dirs, fan, beam) -> ScanGrid | None:
@@ -95,26 +109,26 @@ def grid_from_indices(dirs, fan, beam) -> ScanGrid | None:
     azimuth each at one azimuth; the two indices may come either way round. None if not."""
     fan, beam = np.asarray(fan, np.int64), np.asarray(beam, np.int64)
     fan, beam = fan - fan.min(), beam - beam.min()  # an E57's indices need not start at 0
+    angles = _angles(dirs)
     for first, second in ((fan, beam), (beam, fan)):
-        grid = _checked(dirs, first, second)
+        grid = _checked(angles, first, second)
         if grid is not None:
             return grid
     return None
 
 
-def _checked(dirs, fan, beam):
+def _checked(angles, fan, beam):
+    elevation, azimuth, horizontal = angles
     fans, beams = int(fan.max()) + 1, int(beam.max()) + 1
-    if fans < 2 or beams < 2 or fans * beams > 64 * len(dirs):
+    if fans < 2 or beams < 2 or fans * beams > 4 * len(fan):
         return None
-    if len(np.unique(fan * beams + beam)) != len(fan):
+    if np.bincount(fan * beams + beam, minlength=fans * beams).max() > 1:
         return None
-    elevation = np.arcsin(np.clip(dirs[:, 2], -1.0, 1.0))
-    horizontal = np.hypot(dirs[:, 0], dirs[:, 1])
     line_elevation = _line_means(beam, elevation, beams)
     # Each fan's azimuth: the mean of its beams' horizontal directions (weighted by their length, so that
     # beams near the poles, whose azimuth means nothing, count for little).
-    east = np.bincount(fan, dirs[:, 0], fans)
-    north = np.bincount(fan, dirs[:, 1], fans)
+    east = np.bincount(fan, horizontal * np.cos(azimuth), fans)
+    north = np.bincount(fan, horizontal * np.sin(azimuth), fans)
     seen = np.bincount(fan, horizontal, fans) > 0
     fan_azimuth = np.interp(np.arange(fans), np.flatnonzero(seen), np.unwrap(np.arctan2(north, east)[seen]))
     for lines in (line_elevation, fan_azimuth):
@@ -127,8 +141,8 @@ def _checked(dirs, fan, beam):
         beam, line_elevation = beams - 1 - beam, line_elevation[::-1].copy()
     beam_step, pan_step = np.median(np.diff(line_elevation)), np.median(np.diff(fan_azimuth))
     off_elevation = np.abs(elevation - line_elevation[beam]) / beam_step
-    d_az = np.angle(np.exp(1j * (np.arctan2(dirs[:, 1], dirs[:, 0]) - fan_azimuth[fan])))
-    off_azimuth = np.abs(d_az[horizontal > 0.1]) / pan_step
+    steady = horizontal > 0.1
+    off_azimuth = _turn(azimuth[steady], fan_azimuth[fan[steady]]) / pan_step
     if np.quantile(off_elevation, 0.99) > ON_LATTICE or (len(off_azimuth) and np.quantile(off_azimuth, 0.99) > ON_LATTICE):
         return None
     span = fan_azimuth[-1] - fan_azimuth[0]
@@ -161,62 +175,128 @@ def _windows(grid: ScanGrid, k):
 
 
 def _grid_neighbours(dirs, grid: ScanGrid, k):
-    """(N, k + 1) neighbours from the grid, and the beams whose window could not prove them.
+    """(N, k + 1) neighbours from the grid, and the beams whose windows could not prove them.
 
     The directions are laid out as a dense (fan, beam) grid, empty cells NaN (sorted last), and each
     window offset's distances are computed for a whole block of the grid at once by shifting it: no
     per-beam gathers but the k chosen. In float64, as the KD-tree computes them: on a regular lattice many
-    beams tie in distance, and the same arithmetic breaks the ties alike."""
+    beams tie in distance, and the same arithmetic breaks the ties alike. Beams the window of their line
+    cannot prove get the widest window, read beam by beam, when they are few (holes in the grid)."""
+    lattice = _Lattice(dirs, grid)
     n, fans, beams = len(dirs), len(grid.azimuth), len(grid.elevation)
-    shape = (fans + 2 * WIDEST, beams + 2 * WIDEST)
-    cell = np.full(shape, -1, np.int64)
-    cell[grid.fan + WIDEST, grid.beam + WIDEST] = np.arange(n)
-    if grid.cyclic:  # the fans beyond the last are the first ones again
-        cell[:WIDEST], cell[-WIDEST:] = cell[fans:fans + WIDEST], cell[WIDEST:2 * WIDEST]
-    held = cell >= 0
-    laid = np.full((3, *shape), np.nan)
-    laid[:, held] = dirs[cell[held]].T
-    fan_half, beam_half = _windows(grid, k)
-    # The nearest any beam outside a window can be (chord lengths): per beam line, beyond the window's beams;
-    # per beam, beyond its fans, from the fans' azimuths (padded as the cells are).
-    elevation = np.concatenate([np.full(WIDEST + 1, -np.inf), grid.elevation, np.full(WIDEST + 1, np.inf)])
-    lines = np.arange(beams) + WIDEST + 1
-    beyond_beams = 2 * np.sin(np.minimum(elevation[lines + beam_half + 1] - grid.elevation,
-                                         grid.elevation - elevation[lines - beam_half - 1]).clip(0, np.pi / 2) / 2)
-    azimuth = (np.concatenate([grid.azimuth[-WIDEST - 1:] - 2 * np.pi, grid.azimuth, grid.azimuth[:WIDEST + 1] + 2 * np.pi])
-               if grid.cyclic else np.concatenate([np.full(WIDEST + 1, -np.inf), grid.azimuth, np.full(WIDEST + 1, np.inf)]))
     idx = np.empty((n, k + 1), np.int64)
+    idx[:, 0] = np.arange(n)
     proved = np.zeros(n, bool)
+    fan_half, beam_half = _windows(grid, k)
     # Bands of consecutive beam lines with the same window, each in blocks of fans.
     window = fan_half * (2 * WIDEST + 1) + beam_half
     edges = np.concatenate([[0], np.flatnonzero(np.diff(window)) + 1, [beams]])
     for b0, b1 in zip(edges[:-1], edges[1:]):
         fh, bh = int(fan_half[b0]), int(beam_half[b0])
-        da, db = (g.ravel() for g in np.meshgrid(np.arange(-fh, fh + 1), np.arange(-bh, bh + 1), indexing="ij"))
-        da, db = da[(da != 0) | (db != 0)], db[(da != 0) | (db != 0)]
+        da, db = _offsets(fh, bh)
         step = max(1, _CHUNK // (b1 - b0))
         for f0 in range(0, fans, step):
-            f1 = min(f0 + step, fans)
-            centre = (slice(None), slice(WIDEST + f0, WIDEST + f1), slice(WIDEST + b0, WIDEST + b1))
-            own = held[centre[1:]].ravel()
+            block = (slice(WIDEST + f0, WIDEST + min(f0 + step, fans)), slice(WIDEST + b0, WIDEST + b1))
+            own = lattice.held[block].ravel()
             if not own.any():
                 continue
-            rows = cell[centre[1:]].ravel()[own]
-            d2 = np.empty((len(da), len(rows)))
+            rows = lattice.cell[block].ravel()[own]
+            centre = lattice.laid[(slice(None), *block)]
+            d2 = np.zeros((len(da), *centre.shape[1:]))
+            part = np.empty(centre.shape[1:])
             for c, (a, b) in enumerate(zip(da, db)):
-                shifted = laid[:, WIDEST + f0 + a:WIDEST + f1 + a, WIDEST + b0 + b:WIDEST + b1 + b]
-                d2[c] = ((shifted - laid[centre]) ** 2).sum(axis=0).ravel()[own]
-            d2 = d2.T
-            nearest = np.argpartition(d2, k - 1, axis=1)[:, :k]
-            near_d2 = np.take_along_axis(d2, nearest, axis=1)
-            ranked = np.argsort(near_d2, axis=1)
-            chosen = np.take_along_axis(nearest, ranked, axis=1)
-            fan, beam = grid.fan[rows], grid.beam[rows]
-            idx[rows, 0] = rows
-            idx[rows, 1:] = cell[fan[:, None] + WIDEST + da[chosen], beam[:, None] + WIDEST + db[chosen]]
-            kth = np.sqrt(np.take_along_axis(near_d2, ranked[:, -1:], axis=1)[:, 0])
-            at = fan + WIDEST + 1  # in the padded azimuths
-            fan_gap = np.minimum(azimuth[at + fh + 1] - grid.azimuth[fan], grid.azimuth[fan] - azimuth[at - fh - 1])
-            beyond_fans = np.hypot(dirs[rows, 0], dirs[rows, 1]) * np.sin(np.minimum(fan_gap, np.pi / 2))
-            proved[rows] = np.isfinite(kth) & (kth <= np.minimum(beyond_beams[beam], beyond_fans))
+                for axis in range(3):
+                    np.subtract(lattice.laid[axis, block[0].start + a:block[0].stop + a,
+                                             block[1].start + b:block[1].stop + b], centre[axis], out=part)
+                    d2[c] += part * part
+            d2 = d2.reshape(len(da), -1)[:, own].T
+            proved[rows] = lattice.nearest(rows, da, db, d2, k, idx, fh, bh)
+    rows = np.flatnonzero(~proved)
+    if 0 < len(rows) <= n // 20:  # the widest window costs (2 WIDEST + 1)^2 distances a beam
+        da, db = _offsets(WIDEST, WIDEST)
+        for start in range(0, len(rows), _CHUNK // 16):
+            some = rows[start:start + _CHUNK // 16]
+            fan, beam = grid.fan[some, None] + WIDEST + da, grid.beam[some, None] + WIDEST + db
+            d2 = ((lattice.laid[:, fan, beam] - dirs[some].T[:, :, None]) ** 2).sum(axis=0)
+            proved[some] = lattice.nearest(some, da, db, d2, k, idx, WIDEST, WIDEST)
     return idx, np.flatnonzero(~proved)
+
+
+def _offsets(fan_half, beam_half):
+    """(fan, beam) offsets of a window but its centre."""
+    da, db = (g.ravel() for g in np.meshgrid(np.arange(-fan_half, fan_half + 1), np.arange(-beam_half, beam_half + 1),
+                                             indexing="ij"))
+    centre = (da == 0) & (db == 0)
+    return da[~centre], db[~centre]
+
+
+class _Lattice:
+    """A grid's beams laid out densely, padded by the widest window (wrapped round when the fans are), and
+    the nearest that any beam outside a window can be."""
+
+    def __init__(self, dirs, grid: ScanGrid):
+        self.dirs, self.grid = dirs, grid
+        fans, beams = len(grid.azimuth), len(grid.elevation)
+        self.cell = np.full((fans + 2 * WIDEST, beams + 2 * WIDEST), -1, np.int64)
+        self.cell[grid.fan + WIDEST, grid.beam + WIDEST] = np.arange(len(dirs))
+        if grid.cyclic:  # the fans beyond the last are the first ones again
+            self.cell[:WIDEST], self.cell[-WIDEST:] = self.cell[fans:fans + WIDEST], self.cell[WIDEST:2 * WIDEST]
+        self.held = self.cell >= 0
+        self.laid = np.full((3, *self.cell.shape), np.nan)
+        self.laid[:, self.held] = dirs[self.cell[self.held]].T
+        # Beam lines' elevations and fans' azimuths, padded by one more than the widest window.
+        pad = np.full(WIDEST + 1, np.inf)
+        self.elevation = np.concatenate([-pad, grid.elevation, pad])
+        self.azimuth = (np.concatenate([grid.azimuth[-WIDEST - 1:] - 2 * np.pi, grid.azimuth,
+                                        grid.azimuth[:WIDEST + 1] + 2 * np.pi])
+                        if grid.cyclic else np.concatenate([-pad, grid.azimuth, pad]))
+
+    def outside(self, rows, fan_half, beam_half):
+        """The nearest (chord) any beam outside the window of half-widths (`fan_half`, `beam_half`) around each
+        of `rows` can be: no nearer than its elevation difference, nor, in a fan d_az away, than
+        cos(elevation) sin(d_az)."""
+        g = self.grid
+        fan, beam = g.fan[rows], g.beam[rows]
+        at_fan, at_beam = fan + WIDEST + 1, beam + WIDEST + 1
+        d_el = np.minimum(self.elevation[at_beam + beam_half + 1] - g.elevation[beam],
+                          g.elevation[beam] - self.elevation[at_beam - beam_half - 1])
+        d_az = np.minimum(self.azimuth[at_fan + fan_half + 1] - g.azimuth[fan],
+                          g.azimuth[fan] - self.azimuth[at_fan - fan_half - 1])
+        horizontal = np.hypot(self.dirs[rows, 0], self.dirs[rows, 1])
+        return np.minimum(2 * np.sin(np.clip(d_el, 0, np.pi) / 2), horizontal * np.sin(np.clip(d_az, 0, np.pi / 2)))
+
+    def nearest(self, rows, da, db, d2, k, idx, fan_half, beam_half):
+        """Write into `idx` the k nearest of `rows` among their window's offsets (`da`, `db`), whose squared
+        distances are `d2` (rows, offsets); returns where the window proves them."""
+        d2 = np.ascontiguousarray(d2)
+        chosen = np.argsort(d2, axis=1)[:, :k]  # a window holds a few more than k: a whole sort is cheapest
+        fan, beam = self.grid.fan[rows, None] + WIDEST, self.grid.beam[rows, None] + WIDEST
+        idx[rows, 1:] = self.cell[fan + da[chosen], beam + db[chosen]]
+        kth = np.sqrt(d2[np.arange(len(rows)), chosen[:, -1]])
+        return np.isfinite(kth) & (kth <= self.outside(rows, fan_half, beam_half))
+
+
+def _near_lines_tree(rel, grid: ScanGrid, k, rows, idx):
+    """The k nearest of `rows` from a KD-tree of the beams on lines within the widest window of theirs (most
+    are near a pole, where every fan meets), where no beam beyond those lines can be nearer; else from a
+    tree of every beam. Written into `idx`."""
+    beams = len(grid.elevation)
+    ends = np.zeros(beams + 1, np.int64)
+    np.add.at(ends, np.maximum(grid.beam[rows] - WIDEST, 0), 1)
+    np.add.at(ends, np.minimum(grid.beam[rows] + WIDEST + 1, beams), -1)
+    near_line = np.cumsum(ends[:-1]) > 0
+    subset = np.flatnonzero(near_line[grid.beam])
+    if len(subset) > k + 1 and len(subset) < len(rel):
+        found = subset[angular_neighbours(rel[subset], np.zeros(3), k, np.searchsorted(subset, rows))]
+        dirs = unit_directions(rel[rows])
+        kth = np.linalg.norm(unit_directions(rel[found[:, -1]]) - dirs, axis=1)
+        # No beam off those lines is nearer than the elevation difference to the nearest line off them.
+        elevation = np.arcsin(np.clip(dirs[:, 2], -1.0, 1.0))
+        off = grid.elevation[~near_line]
+        at = np.searchsorted(off, elevation)
+        gap = np.minimum(np.append(off, np.inf)[at] - elevation, elevation - np.insert(off, 0, -np.inf)[at])
+        sure = kth <= 2 * np.sin(np.clip(gap, 0, np.pi) / 2)
+        idx[rows[sure]] = found[sure]
+        rows = rows[~sure]
+    if len(rows):
+        idx[rows] = angular_neighbours(rel, np.zeros(3), k, rows)
