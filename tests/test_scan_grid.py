@@ -8,7 +8,7 @@ from presure_addon.core.noise import remove_noise
 from presure_addon.core.normals import angular_neighbours
 from presure_addon.core.pipeline import Pipeline
 from presure_addon.core.scan_geometry import beam_directions
-from presure_addon.core.scan_grid import beam_neighbours, grid_from_indices, grid_from_order
+from presure_addon.core.scan_grid import _near_lines_tree, beam_neighbours, grid_from_indices, grid_from_order
 from presure_addon.core.simulate.room_classes import ROOM_CLASSES
 from presure_addon.core.simulate.samples import simulate
 from presure_addon.core.simulate.scanner import RigParams
@@ -87,9 +87,11 @@ def test_an_e57_grid_is_read_either_way_round_and_from_any_first_index():
     assert np.allclose(by_grid, by_tree, atol=1e-9)
 
 
-def _distances(dirs, idx):
-    """Each beam's distances to the neighbours `idx` lists, nearest first."""
-    return np.sort(np.linalg.norm(dirs[idx] - dirs[:, None], axis=2), axis=1)
+def _distances(dirs, idx, among=None):
+    """Each beam's distances to the neighbours `idx` lists (indices into `among`, by default `dirs`), nearest
+    first."""
+    among = dirs if among is None else among
+    return np.sort(np.linalg.norm(among[idx] - dirs[:, None], axis=2), axis=1)
 
 
 def test_indices_that_are_no_grid_of_the_beams_are_refused():
@@ -151,3 +153,15 @@ def test_the_grid_a_file_records_serves_points_in_any_order():
     assert np.array_equal(listed.remove_noise().keep, in_order.remove_noise().keep[order])
     changed = np.abs(listed.normals - in_order.normals[order]).max(axis=1) > 1e-9
     assert np.mean(changed) < 0.001
+
+
+def test_beams_the_grid_cannot_prove_are_found_by_a_tree_of_the_lines_near_them():
+    # The beams of the lowest lines (near the pole, where every fan meets) found by a KD-tree of the lines
+    # within the widest window of theirs: the KD-tree's nearest over every beam.
+    dirs, fan, beam = _lattice(np.arange(-90.0, 90.1, 1.0), np.arange(0.0, 60.1, 1.0))
+    rows = np.flatnonzero(beam <= 3)
+    idx = np.full((len(dirs), 11), -1)
+    _near_lines_tree(dirs, grid_from_order(dirs), 10, rows, idx)
+    assert (idx[beam > 3] == -1).all()
+    assert np.allclose(_distances(dirs[rows], idx[rows], dirs), 
+                       _distances(dirs[rows], angular_neighbours(dirs, np.zeros(3), 10, rows), dirs), atol=1e-12)
