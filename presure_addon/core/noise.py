@@ -163,15 +163,16 @@ class _Beams:
         azimuth = np.arctan2(rel[:, 1], rel[:, 0]) + np.pi
         elevation = np.arcsin(np.clip(rel[:, 2] / np.maximum(ranges, 1e-12), -1.0, 1.0))
         # The k nearest beams in direction (first column of the query: the point itself).
-        self.around = beam_neighbours(rel, k, grid)[:, 1:].T.copy()  # (k, N)
+        # (k, N); indices in int32 (a scan has fewer than 2^31 points), as all below: half the memory traffic.
+        self.around = beam_neighbours(rel, k, grid)[:, 1:].T.astype(np.int32)
         self.azimuth, self.elevation = azimuth.astype(np.float32), elevation.astype(np.float32)
         self.cos_el = np.cos(self.elevation)
         sigma = range_noise[0] + range_noise[1] * ranges
         self.q = 1.0 / np.maximum(ranges, 1e-9)  # inverse range
         self.noise = sigma * self.q ** 2  # range noise expressed in inverse range
         self.weight = 1.0 / self.noise ** 2
-        self.near = np.empty((SECTORS, n), int)  # nearest beam in each sector, -1 for none
-        self.far = np.empty((SECTORS, n), int)  # the beam beyond it on the same line
+        self.near = np.empty((SECTORS, n), np.int32)  # nearest beam in each sector, -1 for none
+        self.far = np.empty((SECTORS, n), np.int32)  # the beam beyond it on the same line
         self.near_at = np.zeros((2, SECTORS, n), np.float32)  # their tangent offsets (east, north; radians)
         self.far_at = np.zeros((2, SECTORS, n), np.float32)
         # Their positions along the line through the point: angular distances, negative in sectors 4-7.
@@ -209,7 +210,7 @@ class _Beams:
         # Beams in the same direction (the pole of a panning scanner) agree in range but span no line:
         # they go to a ninth, discarded sector.
         sector[(d_az == 0) & (d_el == 0)] = SECTORS
-        near = np.full((SECTORS + 1, len(rows)), -1)
+        near = np.full((SECTORS + 1, len(rows)), -1, np.int32)
         columns = np.arange(len(rows))
         for rank in range(len(around) - 1, -1, -1):  # farthest first, so the nearest of each sector is written last
             near[sector[rank], columns] = around[rank]
@@ -243,7 +244,7 @@ class _SurfaceTest:
             j = b.around[:, rows]
             self.same[:, rows] = (b.q[j] - b.q[rows]) ** 2 < AGREES ** 2 * (b.noise[rows] ** 2 + b.noise[j] ** 2)
         self.line_z = np.empty((4, n))
-        self.run = np.empty((4, 4, n), int)  # beams of each line's best run, -1 for those left out
+        self.run = np.empty((4, 4, n), np.int32)  # beams of each line's best run, -1 for those left out
         self.run_sums = np.zeros((6, 4, n))  # its least-squares sums (see _runs)
         self.has_runs = np.zeros(n, bool)
         self.has_plane = np.zeros(n, bool)
@@ -271,6 +272,8 @@ class _SurfaceTest:
 
     def agreement(self, rows):
         """For `rows`, how many of their k nearest usable beams are at the same range."""
+        if self.usable.all():  # the first pass: no beam left out, nothing to look up
+            return self.same[:, rows].sum(axis=0)
         return (self.same[:, rows] & self.usable[self.b.around[:, rows]]).sum(axis=0)
 
     def decide(self, rows):
