@@ -21,32 +21,40 @@ def point_in_polygon(points, poly) -> np.ndarray:
     """Even-odd rule, vectorised over points (m, 2); cost m * len(poly)."""
     pts = np.asarray(points, float)
     p = np.asarray(poly, float)
-    x, y = pts[:, 0], pts[:, 1]
+    x, y = pts[:, 0].copy(), pts[:, 1].copy()  # contiguous, read once per edge
     inside = np.zeros(len(pts), bool)
     for (x1, y1), (x2, y2) in zip(p, np.roll(p, -1, axis=0)):
+        if y1 == y2:  # a horizontal edge: no point's rightward ray crosses it
+            continue
         crosses = (y1 > y) != (y2 > y)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            xi = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
-        inside ^= crosses & (x < xi)
+        inside ^= crosses & (x < x1 + (y - y1) * ((x2 - x1) / (y2 - y1)))
     return inside
 
 
 def distance_to_boundary(points, poly) -> np.ndarray:
     """Distance from each point to the nearest edge of the closed polygon."""
     pts = np.asarray(points, float)
+    x, y = pts[:, 0].copy(), pts[:, 1].copy()  # contiguous, read once per edge
     p = np.asarray(poly, float)
     best = np.full(len(pts), np.inf)
     for a, b in zip(p, np.roll(p, -1, axis=0)):
-        best = np.minimum(best, distance_to_segment(pts, a, b))
-    return best
+        np.minimum(best, _squared_distance_to_segment(x, y, a, b), out=best)
+    return np.sqrt(best, out=best)  # one root for all edges
 
 
 def distance_to_segment(points, a, b) -> np.ndarray:
+    pts = np.asarray(points, float)
+    return np.sqrt(_squared_distance_to_segment(pts[:, 0], pts[:, 1], a, b))
+
+
+def _squared_distance_to_segment(x, y, a, b) -> np.ndarray:
     ax, ay = float(a[0]), float(a[1])
     dx, dy = float(b[0]) - ax, float(b[1]) - ay
-    px, py = points[:, 0] - ax, points[:, 1] - ay
+    px, py = x - ax, y - ay
     t = np.clip((px * dx + py * dy) / max(dx * dx + dy * dy, 1e-12), 0.0, 1.0)
-    return np.hypot(px - t * dx, py - t * dy)
+    px -= t * dx
+    py -= t * dy
+    return px * px + py * py
 
 
 def clip_half_plane(poly, normal, offset) -> np.ndarray:
