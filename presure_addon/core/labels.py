@@ -52,7 +52,7 @@ def label_points(points, ranges, keep, model: RoomModel) -> np.ndarray:
         CEILING: np.minimum(_within(np.minimum(np.abs(z - top), np.abs(z - roof)), band),
                             _step_distance(model, xy, z, tol)),
         WALL: np.where(z < top + tol, d_wall, np.inf),
-        COLUMN: _column_distance(model, xy),
+        COLUMN: _column_distance(model, xy, float(tol.max(initial=0.0))),
     }
     kinds = np.array(list(distances))
     stacked = np.vstack(list(distances.values()))
@@ -72,8 +72,17 @@ def _near_step(model, xy, reach=0.3) -> np.ndarray:
     near = np.zeros(len(xy), bool)
     for c in model.ceilings:
         if c.height < model.height - 1e-6:
-            near |= g2.distance_to_boundary(xy, c.polygon) < reach
+            rows = _in_box(xy, c.polygon, reach)
+            near[rows] |= g2.distance_to_boundary(xy[rows], c.polygon) < reach
     return near
+
+
+def _in_box(xy, polygon, reach) -> np.ndarray:
+    """Indices of the plan points within `reach` of the polygon's bounding box: no other point lies within
+    `reach` of the polygon (most of a scan, for a column's or a soffit's)."""
+    polygon = np.asarray(polygon, float)
+    low, high = polygon.min(axis=0) - reach, polygon.max(axis=0) + reach
+    return np.flatnonzero((xy[:, 0] >= low[0]) & (xy[:, 0] <= high[0]) & (xy[:, 1] >= low[1]) & (xy[:, 1] <= high[1]))
 
 
 def _step_distance(model, xy, z, tol) -> np.ndarray:
@@ -89,11 +98,14 @@ def _step_distance(model, xy, z, tol) -> np.ndarray:
     return d
 
 
-def _column_distance(model, xy) -> np.ndarray:
+def _column_distance(model, xy, reach) -> np.ndarray:
+    """Distance to the nearest column (0 inside one); inf for points farther than `reach` from every column."""
     d = np.full(len(xy), np.inf)
     for col in model.columns:
-        inside = g2.point_in_polygon(xy, col.polygon)
-        d = np.minimum(d, np.where(inside, 0.0, g2.distance_to_boundary(xy, col.polygon)))
+        rows = _in_box(xy, col.polygon, reach)
+        near = xy[rows]
+        inside = g2.point_in_polygon(near, col.polygon)
+        d[rows] = np.minimum(d[rows], np.where(inside, 0.0, g2.distance_to_boundary(near, col.polygon)))
     return d
 
 
