@@ -201,15 +201,15 @@ def _grid_neighbours(dirs, grid: ScanGrid, k):
             if not own.any():
                 continue
             rows = lattice.cell[block].ravel()[own]
-            centre = lattice.laid[(slice(None), *block)]
-            d2 = np.zeros((len(da), *centre.shape[1:]))
-            part = np.empty(centre.shape[1:])
-            for c, (a, b) in enumerate(zip(da, db)):
-                for axis in range(3):
-                    np.subtract(lattice.laid[axis, block[0].start + a:block[0].stop + a,
-                                             block[1].start + b:block[1].stop + b], centre[axis], out=part)
-                    d2[c] += part * part
-            d2 = d2.reshape(len(da), -1)[:, own].T
+            d2 = np.empty((len(da), len(rows)))
+            column = {(int(x), int(y)): c for c, (x, y) in enumerate(zip(da, db))}
+            held = own.reshape(lattice.held[block].shape)
+            for (x, y), c in column.items():
+                if x < 0 or (x == 0 and y < 0):
+                    continue  # its distances are those of the opposite offset, seen from the other beam
+                forward, backward = lattice.both_ways(block, x, y)
+                d2[c], d2[column[-x, -y]] = forward[held], backward[held]
+            d2 = d2.T
             proved[rows] = lattice.nearest(rows, da, db, d2, k, idx, fh, bh)
     rows = np.flatnonzero(~proved)
     if 0 < len(rows) <= n // 20:  # the widest window costs (2 WIDEST + 1)^2 distances a beam
@@ -250,6 +250,20 @@ class _Lattice:
         self.azimuth = (np.concatenate([grid.azimuth[-WIDEST - 1:] - 2 * np.pi, grid.azimuth,
                                         grid.azimuth[:WIDEST + 1] + 2 * np.pi])
                         if grid.cyclic else np.concatenate([-pad, grid.azimuth, pad]))
+
+    def both_ways(self, block, x, y):
+        """Squared distances over a `block` of cells to the cells (x, y) away and to those (-x, -y) away, from one
+        pass over the block and the cells (-x, -y) beyond it: d(p, p - o) = d(p - o, p)."""
+        fans, beams = block
+        low_f, high_f = fans.start - max(x, 0), fans.stop - min(x, 0)
+        low_b, high_b = beams.start - max(y, 0), beams.stop - min(y, 0)
+        d2 = np.zeros((high_f - low_f, high_b - low_b))
+        for axis in self.laid:
+            step = axis[low_f + x:high_f + x, low_b + y:high_b + y] - axis[low_f:high_f, low_b:high_b]
+            d2 += step * step
+        forward = d2[fans.start - low_f:fans.stop - low_f, beams.start - low_b:beams.stop - low_b]
+        backward = d2[fans.start - x - low_f:fans.stop - x - low_f, beams.start - y - low_b:beams.stop - y - low_b]
+        return forward, backward
 
     def outside(self, rows, fan_half, beam_half):
         """The nearest (chord) any beam outside the window of half-widths (`fan_half`, `beam_half`) around each
