@@ -8,7 +8,9 @@
 
 Large scans are simulated once (a denser rig over Room 5, both halves) and
 cached in benchmarks/.cache/. Each size runs in a fresh process so its peak
-memory is its own.
+memory is its own. The speed table gives issue 13's targets and, where the
+Open3D environment .venv-open3d exists (docs/benchmarks.md), the Open3D
+baseline on the same points, each size run just after ours.
 """
 from __future__ import annotations
 
@@ -177,23 +179,46 @@ def speed_one(points: int) -> dict:
 STAGES = ("noise", "registration", "surfacing", "modelling", "openings")
 
 
+# Issue 13's targets per nominal size: (seconds, peak MB); also at least 3 times as fast as Open3D.
+TARGETS = {50_000: (0.25, None), 1_000_000: (2.0, 1000), 10_000_000: (20.0, 4000)}
+OPEN3D_PYTHON = REPO / ".venv-open3d" / "bin" / "python"
+
+
+def _measure(python, script, n):
+    """The row `script _speed_one n` prints, run by `python` in a fresh process; or the error's last line."""
+    out = subprocess.run([str(python), str(script), "_speed_one", str(n)], capture_output=True, text=True)
+    if out.returncode:
+        return out.stderr.strip().splitlines()[-1]
+    return json.loads(out.stdout)
+
+
 def speed_table(sizes, script=__file__,
-                stage_names=("noise+levelling", "registration", "surfacing", "modelling", "openings")):
+                stage_names=("noise+levelling", "registration", "surfacing", "modelling", "openings"),
+                against_open3d=False):
     """One row per size, each measured by `script _speed_one N` in a fresh process; the child
     prints {"points", "total_s", "peak_mb", and a time per entry of STAGES} (the first as many as
-    `stage_names` names)."""
-    print("| points | total s | " + " | ".join(f"{name} s" for name in stage_names) + " | peak MB |")
-    print("|---|---|" + "---|" * len(stage_names) + "---|")
+    `stage_names` names). `against_open3d`: beside each row, the target and the Open3D baseline
+    (benchmarks/bench_open3d.py in .venv-open3d, when that exists) on the same points, run just after."""
+    open3d = against_open3d and OPEN3D_PYTHON.exists()
+    extra = " | target s, MB" + (" | Open3D s | Open3D peak MB | Open3D / ours" if open3d else "") if against_open3d else ""
+    print("| points | total s | " + " | ".join(f"{name} s" for name in stage_names) + " | peak MB" + extra + " |")
+    print("|---|---|" + "---|" * len(stage_names) + "---|" + "---|" * (extra.count("|")))
     for n in sizes:
         big_scan(n)  # simulate outside the timed child
-        out = subprocess.run([sys.executable, script, "_speed_one", str(n)], capture_output=True, text=True)
-        if out.returncode:
-            print(f"| {n} | failed: {out.stderr.strip().splitlines()[-1]} |")
+        r = _measure(sys.executable, script, n)
+        if isinstance(r, str):
+            print(f"| {n} | failed: {r} |")
             continue
-        r = json.loads(out.stdout)
         stages = " | ".join(f"{r[k]:.2f}" for k in STAGES[:len(stage_names)])
-        print(f"| {r['points']:,} | {r['total_s']:.2f} | " + stages
-              + f" | {r['peak_mb']:.0f} |")
+        row = f"| {r['points']:,} | {r['total_s']:.2f} | " + stages + f" | {r['peak_mb']:.0f}"
+        if against_open3d:
+            seconds, mb = TARGETS.get(n, (None, None))
+            row += " | " + (f"<= {seconds:g}" if seconds else "") + (f", <= {mb}" if mb else "")
+        if open3d:
+            o = _measure(OPEN3D_PYTHON, REPO / "benchmarks" / "bench_open3d.py", n)
+            row += (f" | failed: {o} | | " if isinstance(o, str)
+                    else f" | {o['total_s']:.2f} | {o['peak_mb']:.0f} | {o['total_s'] / r['total_s']:.2f}")
+        print(row + " |", flush=True)
 
 
 REAL = REPO.parent / "shared" / "data" / "real" / "pcl-room-scans"
@@ -266,7 +291,7 @@ if __name__ == "__main__":
     elif args and args[0] == "real":
         real_table(*(int(a) for a in args[1:2]))
     elif args and args[0] == "speed":
-        speed_table([int(a) for a in args[1:]] or [50_000, 200_000, 1_000_000, 5_000_000])
+        speed_table([int(a) for a in args[1:]] or [50_000, 200_000, 1_000_000, 5_000_000], against_open3d=True)
     else:
         quality_table()
         print()
