@@ -284,9 +284,10 @@ class _Lattice:
         distances are `d2` (rows, offsets); returns where the window proves them."""
         d2 = np.ascontiguousarray(d2)
         chosen = np.argsort(d2, axis=1)[:, :k]  # a window holds a few more than k: a whole sort is cheapest
-        fan, beam = self.grid.fan[rows, None] + WIDEST, self.grid.beam[rows, None] + WIDEST
-        idx[rows, 1:] = self.cell[fan + da[chosen], beam + db[chosen]]
-        kth = np.sqrt(d2[np.arange(len(rows)), chosen[:, -1]])
+        width = self.cell.shape[1]
+        at = (self.grid.fan[rows] + WIDEST) * width + self.grid.beam[rows] + WIDEST
+        idx[rows, 1:] = self.cell.ravel()[at[:, None] + (da * width + db)[chosen]]
+        kth = np.sqrt(np.take_along_axis(d2, chosen[:, -1:], axis=1)[:, 0])
         return np.isfinite(kth) & (kth <= self.outside(rows, fan_half, beam_half))
 
 
