@@ -21,10 +21,9 @@ three physical facts, none tied to one scanner:
 
 The beams beside a point are its k nearest in direction from the scanner (read
 from the scan grid where there is one, else from a KD-tree: scan_grid.py), sorted
-into eight sectors of (azimuth,
-elevation), the lattice a panning scanner samples: per sector the nearest beam
-and the one beyond it on that line, so that four lines of up to five beams cross
-at the point. A point is kept when
+into eight sectors of (azimuth, elevation), the lattice a panning scanner
+samples: per sector the nearest beam and the one beyond it on that line, so that
+four lines of up to five beams cross at the point. A point is kept when
 
 1. its range agrees, within the noise, with five of its k neighbours: a surface
    seen near square, most of a scan, settled without more;
