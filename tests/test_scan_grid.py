@@ -165,3 +165,12 @@ def test_beams_the_grid_cannot_prove_are_found_by_a_tree_of_the_lines_near_them(
     assert (idx[beam > 3] == -1).all()
     assert np.allclose(_distances(dirs[rows], idx[rows], dirs), 
                        _distances(dirs[rows], angular_neighbours(dirs, np.zeros(3), 10, rows), dirs), atol=1e-12)
+
+
+def test_fans_across_the_gap_of_an_almost_full_turn_are_found():
+    # Fans every 2 degrees but for a 6-degree gap: not a full turn, yet the last fan's nearest beams include
+    # the first fan's, across the gap. Its window cannot prove otherwise, and they are found.
+    dirs, fan, beam = _lattice(np.arange(-180.0, 174.1, 2.0), np.arange(60.0, 120.1, 10.0))
+    assert not grid_from_order(dirs).cyclic
+    assert np.allclose(_distances(dirs, beam_neighbours(dirs, 10)),
+                       _distances(dirs, angular_neighbours(dirs, np.zeros(3), 10)), atol=1e-12)

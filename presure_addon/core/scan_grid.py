@@ -10,9 +10,9 @@ The result is the KD-tree's (normals.angular_neighbours) wherever it can be prov
 a beam's k-th nearest in its window must be no farther than any beam outside the window can be.
 Nothing outside lies nearer than its elevation difference, or, in a fan `d_az` away in azimuth,
 nearer than cos(elevation) * sin(d_az) (the distance to that fan's half-plane). Where a window
-cannot prove it (holes in the grid, the poles where every fan meets), those beams alone go to the
-KD-tree. A cloud whose grid cannot be recovered (shuffled, merged, resampled) goes to the KD-tree
-whole.
+cannot prove it (holes in the grid), the beam gets the widest window; where that cannot either (near
+the poles, where every fan meets), a KD-tree of the beam lines around it. A cloud whose grid cannot be
+recovered (shuffled, merged, resampled) goes to the KD-tree whole.
 """
 from __future__ import annotations
 
@@ -148,7 +148,8 @@ def _checked(angles, fan, beam):
     span = fan_azimuth[-1] - fan_azimuth[0]
     if span >= 2 * np.pi:
         return None
-    cyclic = bool(2 * np.pi - span <= 1.5 * pan_step)
+    # Fans all the way round, and enough of them that no window wraps onto itself.
+    cyclic = bool(2 * np.pi - span <= 1.5 * pan_step and fans > 2 * WIDEST + 1)
     return ScanGrid(fan, beam, fan_azimuth, line_elevation, cyclic)
 
 
@@ -197,13 +198,12 @@ def _grid_neighbours(dirs, grid: ScanGrid, k):
         step = max(1, _CHUNK // (b1 - b0))
         for f0 in range(0, fans, step):
             block = (slice(WIDEST + f0, WIDEST + min(f0 + step, fans)), slice(WIDEST + b0, WIDEST + b1))
-            own = lattice.held[block].ravel()
-            if not own.any():
+            held = lattice.held[block]
+            if not held.any():
                 continue
-            rows = lattice.cell[block].ravel()[own]
+            rows = lattice.cell[block][held]
             d2 = np.empty((len(da), len(rows)))
             column = {(int(x), int(y)): c for c, (x, y) in enumerate(zip(da, db))}
-            held = own.reshape(lattice.held[block].shape)
             for (x, y), c in column.items():
                 if x < 0 or (x == 0 and y < 0):
                     continue  # its distances are those of the opposite offset, seen from the other beam
@@ -244,12 +244,15 @@ class _Lattice:
         self.held = self.cell >= 0
         self.laid = np.full((3, *self.cell.shape), np.nan)
         self.laid[:, self.held] = dirs[self.cell[self.held]].T
-        # Beam lines' elevations and fans' azimuths, padded by one more than the widest window.
+        # Beam lines' elevations and fans' azimuths, padded by one more than the widest window. Past the last
+        # fan come the first ones a turn on: in the window where the cells wrap round, else all outside it,
+        # the nearest of them first.
         pad = np.full(WIDEST + 1, np.inf)
         self.elevation = np.concatenate([-pad, grid.elevation, pad])
-        self.azimuth = (np.concatenate([grid.azimuth[-WIDEST - 1:] - 2 * np.pi, grid.azimuth,
-                                        grid.azimuth[:WIDEST + 1] + 2 * np.pi])
-                        if grid.cyclic else np.concatenate([-pad, grid.azimuth, pad]))
+        around = np.arange(-WIDEST - 1, fans + WIDEST + 1)
+        if not grid.cyclic:
+            around = np.clip(around, -1, fans)
+        self.azimuth = grid.azimuth[around % fans] + 2 * np.pi * (around // fans)
 
     def both_ways(self, block, x, y):
         """Squared distances over a `block` of cells to the cells (x, y) away and to those (-x, -y) away, from one
