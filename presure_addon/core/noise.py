@@ -19,11 +19,11 @@ three physical facts, none tied to one scanner:
   two surfaces it straddles and lies on neither; multipath returns and spikes
   lie on no surface either.
 
-The beams beside a point are its k nearest in direction from the scanner (a
-KD-tree, not the file order), sorted into eight sectors of (azimuth,
-elevation), the lattice a panning scanner samples: per sector the nearest beam
-and the one beyond it on that line, so that four lines of up to five beams cross
-at the point. A point is kept when
+The beams beside a point are its k nearest in direction from the scanner (read
+from the scan grid where there is one, else from a KD-tree: scan_grid.py), sorted
+into eight sectors of (azimuth, elevation), the lattice a panning scanner
+samples: per sector the nearest beam and the one beyond it on that line, so that
+four lines of up to five beams cross at the point. A point is kept when
 
 1. its range agrees, within the noise, with five of its k neighbours: a surface
    seen near square, most of a scan, settled without more;
@@ -43,7 +43,8 @@ The tests run twice: the second pass leaves out what the first rejected, so that
 a surface's runs and planes are not fitted through the mixed pixels along its
 edges, and redoes only what that changes. Points beyond the room's envelope
 (seen through windows and doors) are found later against the room model
-(labels.py). Cost: one KD-tree query, O(n log n), and O(n) after it.
+(labels.py). Cost: O(n) on a scan grid (O(n log n) for the KD-tree of an
+unordered cloud), and O(n) after it.
 """
 from __future__ import annotations
 
@@ -52,7 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ParameterError
-from .normals import angular_neighbours
+from .scan_grid import beam_neighbours
 
 METHODS = ("neighbourhood", "histogram")
 # Range sigma a + b * range (m) of the thesis rig's SICK PLS 101 (+-50 mm at its working ranges,
@@ -107,14 +108,17 @@ def percent_removed(keep) -> float:
 
 
 def remove_noise(points, origin=(0.0, 0.0, 0.0), method="neighbourhood", k=10, range_noise=RANGE_NOISE,
-                 cell=0.25) -> NoiseResult:
-    """Clean one scan seen from `origin`; `range_noise` (a, b): the scanner's sigma = a + b * range metres."""
+                 cell=0.25, grid=None) -> NoiseResult:
+    """Clean one scan seen from `origin`; `range_noise` (a, b): the scanner's sigma = a + b * range metres.
+    `grid`: (fan, beam) index arrays where the file records the scan grid (an E57's column and row); else
+    the grid is recovered from the order of the points, and where it cannot be, the beams beside each point
+    are found on a KD-tree (scan_grid.py)."""
     pts = np.asarray(points, float)
     if method == "neighbourhood":
         if k < SECTORS:
             raise ParameterError(f"neighbourhood noise removal needs k >= {SECTORS} neighbours (got k={k})")
         check_range_noise(range_noise)
-        keep, beside = _neighbourhood(pts - np.asarray(origin, float), k, range_noise)
+        keep, beside = _neighbourhood(pts - np.asarray(origin, float), k, range_noise, grid)
         return NoiseResult(keep, method, beside=beside)
     if method == "histogram":
         if cell <= 0:
@@ -123,9 +127,9 @@ def remove_noise(points, origin=(0.0, 0.0, 0.0), method="neighbourhood", k=10, r
     raise ParameterError(f"unknown noise method {method!r}; choose one of {', '.join(METHODS)}")
 
 
-def _neighbourhood(rel, k, range_noise):
+def _neighbourhood(rel, k, range_noise, grid):
     n = len(rel)
-    beams = _Beams(rel, np.linalg.norm(rel, axis=1), k, range_noise)
+    beams = _Beams(rel, np.linalg.norm(rel, axis=1), k, range_noise, grid)
     test = _SurfaceTest(beams)
     first = test.decide(np.arange(n))
     # Second pass without what the first rejected. Only points whose best runs used a rejected beam
@@ -153,20 +157,21 @@ class _Beams:
     sums over neighbours add whole rows. Per-point arrays are filled on demand and only read where filled:
     they are allocated without being written, which at a million points is most of their cost."""
 
-    def __init__(self, rel, ranges, k, range_noise):
+    def __init__(self, rel, ranges, k, range_noise, grid):
         n = len(rel)
         azimuth = np.arctan2(rel[:, 1], rel[:, 0]) + np.pi
         elevation = np.arcsin(np.clip(rel[:, 2] / np.maximum(ranges, 1e-12), -1.0, 1.0))
         # The k nearest beams in direction (first column of the query: the point itself).
-        self.around = angular_neighbours(rel, np.zeros(3), k)[:, 1:].T.copy()  # (k, N)
+        # (k, N); indices in int32 (a scan has fewer than 2^31 points), as all below: half the memory traffic.
+        self.around = beam_neighbours(rel, k, grid)[:, 1:].T.astype(np.int32)
         self.azimuth, self.elevation = azimuth.astype(np.float32), elevation.astype(np.float32)
         self.cos_el = np.cos(self.elevation)
         sigma = range_noise[0] + range_noise[1] * ranges
         self.q = 1.0 / np.maximum(ranges, 1e-9)  # inverse range
         self.noise = sigma * self.q ** 2  # range noise expressed in inverse range
         self.weight = 1.0 / self.noise ** 2
-        self.near = np.empty((SECTORS, n), int)  # nearest beam in each sector, -1 for none
-        self.far = np.empty((SECTORS, n), int)  # the beam beyond it on the same line
+        self.near = np.empty((SECTORS, n), np.int32)  # nearest beam in each sector, -1 for none
+        self.far = np.empty((SECTORS, n), np.int32)  # the beam beyond it on the same line
         self.near_at = np.zeros((2, SECTORS, n), np.float32)  # their tangent offsets (east, north; radians)
         self.far_at = np.zeros((2, SECTORS, n), np.float32)
         # Their positions along the line through the point: angular distances, negative in sectors 4-7.
@@ -204,7 +209,7 @@ class _Beams:
         # Beams in the same direction (the pole of a panning scanner) agree in range but span no line:
         # they go to a ninth, discarded sector.
         sector[(d_az == 0) & (d_el == 0)] = SECTORS
-        near = np.full((SECTORS + 1, len(rows)), -1)
+        near = np.full((SECTORS + 1, len(rows)), -1, np.int32)
         columns = np.arange(len(rows))
         for rank in range(len(around) - 1, -1, -1):  # farthest first, so the nearest of each sector is written last
             near[sector[rank], columns] = around[rank]
@@ -238,7 +243,7 @@ class _SurfaceTest:
             j = b.around[:, rows]
             self.same[:, rows] = (b.q[j] - b.q[rows]) ** 2 < AGREES ** 2 * (b.noise[rows] ** 2 + b.noise[j] ** 2)
         self.line_z = np.empty((4, n))
-        self.run = np.empty((4, 4, n), int)  # beams of each line's best run, -1 for those left out
+        self.run = np.empty((4, 4, n), np.int32)  # beams of each line's best run, -1 for those left out
         self.run_sums = np.zeros((6, 4, n))  # its least-squares sums (see _runs)
         self.has_runs = np.zeros(n, bool)
         self.has_plane = np.zeros(n, bool)
@@ -266,6 +271,8 @@ class _SurfaceTest:
 
     def agreement(self, rows):
         """For `rows`, how many of their k nearest usable beams are at the same range."""
+        if self.usable.all():  # the first pass: no beam left out, nothing to look up
+            return self.same[:, rows].sum(axis=0)
         return (self.same[:, rows] & self.usable[self.b.around[:, rows]]).sum(axis=0)
 
     def decide(self, rows):
