@@ -303,7 +303,3 @@ def test_a_one_station_e57_converts_from_its_recorded_station(tmp_path):
         assert rooms["site.e57"][key] == pytest.approx(rooms["own.txt"][key], abs=0.002), key
 
 
-def test_a_multi_station_e57_is_refused_in_one_line_until_the_pipeline_takes_several_stations(tmp_path):
-    write_e57(tmp_path / "two.e57", simulated_scans("room5"))
-    done = run("convert", tmp_path / "two.e57", "-o", tmp_path / "out")
-    assert done.returncode == 1 and done.stderr.count("\n") == 1 and "2 stations in one file" in done.stderr

@@ -13,8 +13,9 @@ on them when its range agrees with the range at which its beam meets them. Seen
 at a grazing angle that is a far thinner band in height than the tolerance, so
 the foot of a chair or a desk panel standing on the floor is clutter, not floor,
 and a return hanging between two beams' footprints on a grazing floor is not
-taken back as floor. The scanner stands at the frame's origin (model.py), so a
-point's height over its range is the sine of its beam's angle to them.
+taken back as floor. A point's height above its station over its range is the sine
+of its beam's angle to them (one scan's station stands at the frame's origin, model.py;
+each of registered stations at its own height, `station_z`).
 """
 from __future__ import annotations
 
@@ -31,13 +32,14 @@ def surface_tolerance(ranges, base=0.035, per_metre=0.006) -> np.ndarray:
     return base + per_metre * np.asarray(ranges)
 
 
-def horizontal_band(points, ranges, tol) -> np.ndarray:
+def horizontal_band(points, ranges, tol, station_z=0.0) -> np.ndarray:
     """Height band around a floor or ceiling within which a point's range agrees with where its beam meets it."""
-    grazing = np.abs(np.asarray(points)[:, 2]) / np.maximum(np.asarray(ranges), 1e-9)
+    grazing = np.abs(np.asarray(points)[:, 2] - station_z) / np.maximum(np.asarray(ranges), 1e-9)
     return np.minimum(tol, HORIZONTAL_SLACK + tol * grazing)
 
 
-def label_points(points, ranges, keep, model: RoomModel) -> np.ndarray:
+def label_points(points, ranges, keep, model: RoomModel, station_z=0.0) -> np.ndarray:
+    """`station_z`: the height of each point's station in the model frame (scalar or (N,))."""
     pts = np.asarray(points, float)
     xy, z = pts[:, :2], pts[:, 2]
     tol = surface_tolerance(ranges)
@@ -46,7 +48,7 @@ def label_points(points, ranges, keep, model: RoomModel) -> np.ndarray:
     top = model.floor_z + model.ceiling_heights(xy)
     # Near a step between ceiling levels the higher level may still be seen.
     roof = np.where(_near_step(model, xy), model.floor_z + model.height, top)
-    band = horizontal_band(pts, ranges, tol)
+    band = horizontal_band(pts, ranges, tol, station_z)
     distances = {
         FLOOR: _within(np.abs(z - model.floor_z), band),
         CEILING: np.minimum(_within(np.minimum(np.abs(z - top), np.abs(z - roof)), band),

@@ -8,6 +8,12 @@ Noise removal and the final labels see every point. The fitting in between
 (normals, levelling, registration, surface detection, the model) sees a
 random sample of at most `model_points` clean points: a room's planes are
 fixed long before millions of points, and this keeps large scans near O(n).
+
+A room is one scan, two half scans registered here, or registered clouds of several stations
+(a multi-station E57, or files given as `registered`): those share one frame already, so they are
+levelled once and not registered again, and every point is measured from its own station
+(`station_of_point`, `origins`) in the noise stage, the labels, the clutter stage, the doors and
+windows and the confidence.
 """
 from __future__ import annotations
 
@@ -43,8 +49,12 @@ class PipelineParams:
     seed: int = 0  # of that sample
     range_noise: tuple = RANGE_NOISE  # the scanner's range sigma, a + b * range metres
     # Per scan, where its scanner stood in the scan's own frame (metres): for registered clouds
-    # whose origin is not the scanner. None: at the origin. The model's frame is centred there.
+    # whose origin is not the scanner. None (for all, or for one scan): the station its file records
+    # (E57), else the origin. The model's frame is centred on the first scan's (first) station.
     stations: tuple | None = None
+    # The scans are registered clouds in one frame, the stations of one room: one levelling for
+    # all of them and no registration. A file recording several stations (E57) is always one.
+    registered: bool = False
 
 
 @dataclass
@@ -69,30 +79,52 @@ class PipelineResult:
     stages: dict = field(default_factory=dict)
 
 
-def _station_of(scan):
-    """The scanner's position a scan file records (E57), else the origin."""
-    if scan.stations is None:
-        return (0.0, 0.0, 0.0)
-    if len(scan.stations) > 1:
-        raise ParameterError(f"{scan.path}: {len(scan.stations)} stations in one file; a room from several "
-                             "stations at once is not supported yet: export one scan per station")
-    return tuple(float(v) for v in scan.stations[0])
+def _stations_of(scan, given):
+    """(S, 3) the stations of one scan file (metres, its frame) and (N,) which of them saw each point:
+    `given` (--station), else those the file records (E57), else the origin."""
+    if given is not None:
+        if scan.stations is not None and len(scan.stations) > 1:
+            raise ParameterError(f"{scan.path}: the file records its {len(scan.stations)} stations; "
+                                 "--station is for files that record none")
+        stations = np.array([given], float)
+    else:
+        stations = np.zeros((1, 3)) if scan.stations is None else np.asarray(scan.stations, float)
+    unusable = ~np.isfinite(stations).all(axis=1)
+    if unusable.any():
+        raise ParameterError(f"{scan.path}: station ({', '.join(f'{v:g}' for v in stations[unusable][0])}) "
+                             "is not a finite position")
+    which = scan.station_index if scan.stations is not None and given is None else None
+    return stations, (np.zeros(len(scan.points), np.uint16) if which is None else np.asarray(which, np.uint16))
 
 
 class Pipeline:
     def __init__(self, scans, params: PipelineParams | None = None, progress=None):
-        if not 1 <= len(scans) <= 2:
-            raise ParameterError(f"a room is one scan or two half scans (got {len(scans)})")
         self.scans = list(scans)
         self.params = params or PipelineParams()
-        if self.params.stations is not None and len(self.params.stations) != len(self.scans):
-            raise ParameterError(f"one station per scan: {len(self.params.stations)} given for "
-                                 f"{len(self.scans)} scans")
-        if self.params.stations is None and any(s.stations is not None for s in self.scans):
-            self.params = dataclasses.replace(self.params, stations=tuple(_station_of(s) for s in self.scans))
+        several = [s for s in self.scans if s.stations is not None and len(s.stations) > 1]
+        self.registered = self.params.registered or bool(several)
+        if not self.scans or (not self.registered and len(self.scans) > 2):
+            raise ParameterError(f"a room is one scan or two half scans, or registered clouds in one frame "
+                                 f"(got {len(self.scans)} scans)")
+        if several and len(self.scans) > 1 and not self.params.registered:
+            raise ParameterError(f"{several[0].path}: {len(several[0].stations)} stations registered in the "
+                                 "file's frame; with other files, give --registered (all in one frame)")
+        given = self.params.stations or (None,) * len(self.scans)
+        if len(given) != len(self.scans):
+            raise ParameterError(f"one station per scan: {len(given)} given for {len(self.scans)} scans")
+        per_scan = [_stations_of(scan, g) for scan, g in zip(self.scans, given)]
+        # Every station of every file, in order, and which file it came from.
+        self.stations = np.vstack([stations for stations, _ in per_scan])
+        self.station_scan = np.concatenate([np.full(len(st), k) for k, (st, _) in enumerate(per_scan)])
+        first = np.cumsum([0] + [len(st) for st, _ in per_scan])
+        # Which station saw each point: what every range, beam direction and free-space test is measured from.
+        self.station_of_point = np.concatenate([which + first[k] for k, (_, which) in enumerate(per_scan)])
+        if not self.registered:  # one station per half; a half's frame is centred on it
+            self.params = dataclasses.replace(self.params, stations=tuple(tuple(st[0]) for st, _ in per_scan))
         self.progress = progress or (lambda fraction, message: None)
         self.timings: dict[str, float] = {}
         self.source = np.concatenate([np.full(len(s.points), k, np.uint8) for k, s in enumerate(self.scans)])
+        self._origins = None  # registered: each station in the model frame, once levelled
         self._halves: list[_Half] | None = None
         self.noise: noise_stage.NoiseResult | None = None
         self.registration: RegistrationResult | None = None
@@ -121,36 +153,64 @@ class Pipeline:
 
     def _remove_noise(self):
         self.warnings = [w for scan in self.scans for w in sanity.check_scan(scan)]
-        halves = []
         rng = np.random.default_rng(self.params.seed)
         share = self.params.model_points / max(len(self.source), 1)
-        stations = self.params.stations or [np.zeros(3)] * len(self.scans)
-        for scan, station in zip(self.scans, stations):
+        if self.registered:
+            return self._remove_noise_registered(rng, share)
+        halves = []
+        for scan, station in zip(self.scans, self.params.stations):
             # Every range-dependent tolerance, beam direction and the free space a beam crosses
             # is measured from the scanner: move it to the origin.
             points = scan.points - np.asarray(station, float)
-            noise = noise_stage.remove_noise(points, method=self.params.noise_method,
-                                             range_noise=self.params.range_noise)
-            keep = noise.keep
-            if np.count_nonzero(keep) < 100:
-                raise PipelineError(f"{scan.path}: only {np.count_nonzero(keep)} points left after noise removal")
-            sample = keep & (rng.random(len(keep)) < share) if share < 1 else keep
-            picked = points[sample]
-            # The noise stage has found the beams beside every point: the same normals, without a second search.
-            normals = (estimate_normals(picked) if noise.beside is None
-                       else estimate_normals_beside(points, noise.beside, sample))
-            lev = level(picked, normals)
-            all_normals = np.zeros_like(points)
-            all_normals[sample] = normals @ lev.rotation.T
-            halves.append(_Half(points @ lev.rotation.T, all_normals, lev.floor_z, keep, sample,
+            keep, sample, normals = self._clean_station(points, rng.random(len(points)) < share, scan.path)
+            lev = level(points[sample], normals[sample])
+            halves.append(_Half(points @ lev.rotation.T, normals @ lev.rotation.T, lev.floor_z, keep, sample,
                                 lev.tilt_deg))
         self._halves = halves
         return noise_stage.NoiseResult(np.concatenate([h.keep for h in halves]), self.params.noise_method,
                                        [h.tilt_deg for h in halves])
 
+    def _remove_noise_registered(self, rng, share):
+        """Registered clouds: each station's points cleaned from that station, then one levelling of
+        the whole cloud about the first station (the stations share one frame, so one floor)."""
+        points = np.vstack([scan.points for scan in self.scans])
+        names = [str(self.scans[k].path) for k in self.station_scan]
+        sanity.check_stations(points, self.station_of_point, self.stations, names)
+        keep, sample = np.zeros(len(points), bool), np.zeros(len(points), bool)
+        normals = np.zeros_like(points)
+        drawn = rng.random(len(points)) < share
+        for s, station in enumerate(self.stations):
+            mine = np.flatnonzero(self.station_of_point == s)
+            keep[mine], sample[mine], normals[mine] = self._clean_station(
+                points[mine] - station, drawn[mine], f"{names[s]}: station {s}")
+        centred = points - self.stations[0]
+        lev = level(centred[sample], normals[sample])
+        self._origins = list((self.stations - self.stations[0]) @ lev.rotation.T)
+        self._halves = [_Half(centred @ lev.rotation.T, normals @ lev.rotation.T, lev.floor_z, keep, sample,
+                              lev.tilt_deg)]
+        self._registered = True  # in the file's frame already
+        return noise_stage.NoiseResult(keep, self.params.noise_method, [lev.tilt_deg])
+
+    def _clean_station(self, points, drawn, where):
+        """(keep, sample, normals zero outside the sample) of the points one station saw, moved so that
+        it stands at the origin: every range-dependent tolerance, beam direction and normal's facing
+        is measured from it. `drawn`: the points the fitting sample may take."""
+        noise = noise_stage.remove_noise(points, method=self.params.noise_method,
+                                         range_noise=self.params.range_noise)
+        keep = noise.keep
+        if np.count_nonzero(keep) < 100:
+            raise PipelineError(f"{where}: only {np.count_nonzero(keep)} points left after noise removal")
+        sample = keep & drawn
+        normals = np.zeros_like(points)
+        # The noise stage has found the beams beside every point: the same normals, without a second search.
+        normals[sample] = (estimate_normals(points[sample]) if noise.beside is None
+                           else estimate_normals_beside(points, noise.beside, sample))
+        return keep, sample, normals
+
     def register(self) -> RegistrationResult | None:
+        """Register the second half to the first; None for one scan or registered clouds."""
         self.remove_noise()
-        if len(self.scans) == 1 or self._registered:
+        if len(self._halves) == 1 or self._registered:
             return self.registration
         a, b = self._halves
         self.registration = self._timed("registration", 0.3, "Registering halves", lambda: register_halves(
@@ -182,7 +242,10 @@ class Pipeline:
 
     @property
     def origins(self) -> list[np.ndarray]:
+        """Each station in the model frame, indexed by `station_of_point`."""
         self.register()
+        if self._origins is not None:
+            return self._origins
         origins = [np.zeros(3)]
         if self.registration is not None:
             origins.append(self.registration.translation.copy())
@@ -202,15 +265,15 @@ class Pipeline:
 
     def _remove_clutter(self):
         keep, sample = self.remove_noise().keep, self.sample
-        pts, nrm, src = self.points, self.normals, self.source
-        result = remove_clutter(pts[sample], nrm[sample], self.floor_z, src[sample], self.origins,
+        pts, nrm, seen_from = self.points, self.normals, self.station_of_point
+        result = remove_clutter(pts[sample], nrm[sample], self.floor_z, seen_from[sample], self.origins,
                                 self.params.clutter_method, self.params.radius)
         structure = np.zeros(len(keep), bool)
         structure[sample] = result.structure
         rest = keep & ~sample
         if rest.any() and result.envelope is not None:
             structure[rest] = structure_mask(label_points(pts[rest], self._ranges(rest), np.ones(rest.sum(), bool),
-                                                          result.envelope))
+                                                          result.envelope, self._station_z(rest)))
         elif rest.any():  # ball fretting: a point is structure when its nearest sampled point is
             _, nearest = cKDTree(pts[sample]).query(pts[rest], workers=-1)
             structure[rest] = result.structure[nearest]
@@ -219,8 +282,12 @@ class Pipeline:
 
     def _ranges(self, mask=None) -> np.ndarray:
         mask = np.ones(len(self.source), bool) if mask is None else mask
-        origins = np.array(self.origins)[self.source[mask]]
+        origins = np.array(self.origins)[self.station_of_point[mask]]
         return np.linalg.norm(self.points[mask] - origins, axis=1)
+
+    def _station_z(self, mask=slice(None)) -> np.ndarray:
+        """The height of each point's station in the model frame."""
+        return np.array(self.origins)[self.station_of_point[mask], 2]
 
     def model_room(self) -> ModellingResult:
         if self.modelling is None:
@@ -229,7 +296,8 @@ class Pipeline:
             self.modelling = self._timed("modelling", 0.75, "Modelling the room", lambda: model_room(
                 pts[fit], nrm[fit], self.floor_z, self.surfacing.envelope))
             found = self._timed("openings", 0.85, "Finding doors and windows", lambda: (
-                detect_openings(self.modelling.model, pts, self.source, self.origins, self.params.range_noise)))
+                detect_openings(self.modelling.model, pts, self.station_of_point, self.origins,
+                                self.params.range_noise)))
             self.modelling.model.openings = found.openings
             self.openings = found
         return self.modelling
@@ -241,7 +309,7 @@ class Pipeline:
         if model is None:
             return np.where(keep, CLUTTER, NOISE).astype(np.uint8)
         if self._labels is None or self._labels[0] is not model:
-            self._labels = (model, label_points(self.points, self._ranges(), keep, model))
+            self._labels = (model, label_points(self.points, self._ranges(), keep, model, self._station_z()))
         return self._labels[1]
 
     # -- Assurance -----------------------------------------------------------------------
@@ -260,7 +328,7 @@ class Pipeline:
         self.assess()
         labels = self.labels()
         self.warnings += sanity.check_model(self.modelling.model, self.points, labels) + self.openings.warnings()
-        stations = np.array(self.origins)[self.source]
+        stations = np.array(self.origins)[self.station_of_point]
         self.confidence = self._timed("confidence", 0.97, "Weighing the evidence", lambda: assess_confidence(
             self.modelling.model, self.points, labels, stations, self._ranges(), self.params.range_noise))
         self.warnings += self.confidence.warnings

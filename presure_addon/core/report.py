@@ -32,7 +32,13 @@ def build_report(pipe, labels) -> dict:
         for wall, evidence in zip(report["room"]["walls"], pipe.confidence.walls):
             wall["seen"] = round(evidence.seen, 3)
             wall["confidence"] = round(evidence.confidence, 3)
-    if pipe.registration is not None:
+    if pipe.registered:  # the files' poses are the registration
+        report["registration"] = {"from_file": True, "stations": len(pipe.stations)}
+        seen = np.bincount(pipe.station_of_point, minlength=len(pipe.stations))
+        report["stations"] = [{"scan": str(pipe.scans[k].path), "position_m": [round(float(v), 4) for v in at],
+                               "model_frame_m": [round(float(v), 4) for v in origin], "points": int(n)}
+                              for k, at, origin, n in zip(pipe.station_scan, pipe.stations, pipe.origins, seen)]
+    elif pipe.registration is not None:
         report["registration"] = pipe.registration.figures
     if pipe.assessment is not None and pipe.assessment.accuracy_percent is not None:
         report["assessment"] = pipe.assessment.figures

@@ -2,7 +2,8 @@
 
 A refusal is a ScanFileError or PipelineError (one line, exit 1): a scan larger than 100 m or smaller than 1 m
 in the units it was read in (a wrong --units), or a model taller than it is long and taller
-than a storey (the up axis is wrong: --axes). A scan with no floor below the scanner is refused
+than a storey (the up axis is wrong: --axes), or registered stations that are not of one room
+(check_stations). A scan with no floor below the scanner is refused
 by the levelling, one with no ceiling above it by the modelling. A warning is a {code, message}
 dict that the report lists and the command line prints: a unit guessed near the magnitude where
 detect_units changes its guess, a ceiling seen over little of the room.
@@ -90,3 +91,45 @@ def ceiling_cover(model: RoomModel, ceiling_points) -> float:
     index = index[((index >= 0) & (index < cells)).all(axis=1)]
     seen[index[:, 0], index[:, 1]] = True
     return float(np.count_nonzero(seen & inside) / max(np.count_nonzero(inside), 1))
+
+
+
+STATION_REACH_M = 1.5  # in plan, from a station to what another station of its room saw; see check_stations
+
+
+def check_stations(points, station_of_point, stations, names) -> None:
+    """Refuse registered stations that are not of one room (issue 13).
+
+    Stations of one room see each other's surroundings: the floor around a tripod and the ceiling
+    over it are in another station's view, within centimetres of the station in plan (a half scan
+    sees one hemisphere, so of two stations at least one sees the other's place). Two stations are
+    linked when either saw a return within STATION_REACH_M of the other; all must be linked, through
+    one another, to the first. Stations of two rooms, or a pose off by metres, are not.
+    `names[s]`: the file station `s` came from.
+    """
+    count = len(stations)
+    if count < 2:
+        return
+    plan, at = np.asarray(points, float)[:, :2], np.asarray(stations, float)
+    # reach[s, t]: how near station s in plan station t saw anything
+    reach = np.zeros((count, count))
+    for t in range(count):
+        seen = plan[station_of_point == t]
+        for s in range(count):
+            if s != t and len(seen):
+                reach[s, t] = np.sqrt(np.min(np.sum((seen - at[s, :2]) ** 2, axis=1)))
+    linked = np.minimum(reach, reach.T) <= STATION_REACH_M
+    room, grown = {0}, True
+    while grown:
+        grown = False
+        for s in range(count):
+            if s not in room and any(linked[s, t] for t in room):
+                room.add(s)
+                grown = True
+    if len(room) < count:
+        s = min(set(range(count)) - room)
+        gap = min(min(reach[s, t], reach[t, s]) for t in room)
+        others = f"station{'s' * (len(room) > 1)} {', '.join(map(str, sorted(room)))}"
+        raise ScanFileError(names[s], f"station {s} at ({', '.join(f'{v:.2f}' for v in at[s])}) m and {others} "
+                            f"saw nothing of each other's surroundings (the nearest return {gap:.1f} m away in "
+                            "plan): registered stations must stand in one room, in one frame")

@@ -126,8 +126,9 @@ def remove_clutter(points, normals, floor_z, scan_index=None, origins=((0.0, 0.0
     else:
         found = model_room(pts, normals, floor_z)
         envelope, detection = found.model, {"walls_found_in": found.figures["walls_found_in"]}
-        ranges = np.linalg.norm(pts - np.array(origins)[scan_index], axis=1)
-        structure = structure_mask(label_points(pts, ranges, np.ones(len(pts), bool), envelope))
+        stations = np.array(origins)[scan_index]
+        ranges = np.linalg.norm(pts - stations, axis=1)
+        structure = structure_mask(label_points(pts, ranges, np.ones(len(pts), bool), envelope, stations[:, 2]))
     after = int(np.count_nonzero(structure[tris].all(axis=1))) if len(tris) else 0
     result = SurfacingResult(structure, method, radius, len(tris), after, envelope)
     result.figures = {"method": method, "radius_m": round(radius, 4), "triangles_before": len(tris),
