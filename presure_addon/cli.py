@@ -58,7 +58,11 @@ def build_parser(prog=None) -> argparse.ArgumentParser:
     conv.add_argument("--clutter-method", default="structure", choices=CLUTTER_METHODS)
     conv.add_argument("--station", nargs=3, type=float, action="append", metavar=("X", "Y", "Z"),
                       help="where the scanner stood, in the file's own units and frame; once per input "
-                           "file, in order (default: the origin)")
+                           "file, in order (default: the origin); with --registered once per file that records "
+                           "no station (E57 records its own)")
+    conv.add_argument("--registered", action="store_true",
+                      help="the files are registered clouds of one room in one frame, from several stations: "
+                           "no registration between them")
     conv.add_argument("--formats", default="json,labels", help=f"comma list of: {', '.join(WRITERS)}")
     conv.add_argument("-q", "--quiet", action="store_true")
     conv.set_defaults(func=run_convert)
@@ -80,8 +84,9 @@ def run_convert(args) -> int:
     check_range_noise(args.range_noise)
     check_out_dir(args.output)
     params = PipelineParams(args.noise_method, args.clutter_method, args.radius,
-                            tuple(args.asbuilt) if args.asbuilt else None, range_noise=tuple(args.range_noise))
-    rooms = rooms_from_paths(args.scans, args.each, args.name)
+                            tuple(args.asbuilt) if args.asbuilt else None, range_noise=tuple(args.range_noise),
+                            registered=args.registered)
+    rooms = rooms_from_paths(args.scans, args.each, args.name, args.registered)
     failed = 0
     for room in rooms:
         try:
@@ -105,7 +110,9 @@ def summary(name, report, written) -> str:
     parts = [f"{name}: {room['length']:.3f} x {room['width']:.3f} x {room['height']:.3f} m",
              f"floor {room['floor_area']:.2f} m2", f"noise {report['noise_percent']:.2f}%",
              f"clutter {report['clutter_percent']:.2f}%"]
-    if "registration" in report:
+    if "stations" in report:
+        parts.append(f"{len(report['stations'])} stations registered in the files")
+    elif "registration" in report:
         parts.append(f"rotation {report['registration']['rotation_deg']:+.2f} deg")
     if "assessment" in report:
         parts.append(f"accuracy {report['assessment']['accuracy_percent']:.2f}%")

@@ -145,29 +145,35 @@ def parse_formats(text: str) -> list[str]:
     return formats
 
 
-def rooms_from_paths(paths, each: bool, name: str | None) -> list[Room]:
-    """One room of one or two half scans, or with `each` (or folders) one room per scan.
+def rooms_from_paths(paths, each: bool, name: str | None, registered: bool = False) -> list[Room]:
+    """One room of one or two half scans, or with `each` (or folders) one room per scan; with
+    `registered`, one room of every file given (a folder: of every scan in it).
 
     In a folder, NAME_a.* and NAME_b.* pair up as the two halves of room NAME.
     """
     paths = [Path(p) for p in paths]
+    if registered:
+        if each:
+            raise ParameterError("--registered makes the files one room and --each every file its own: give one")
+        files = [f for p in paths for f in (_scans_in(p) if p.is_dir() else [p])]
+        return [Room(check_room_name(name) if name is not None else room_name(files[0]), files)]
     if not each and not any(p.is_dir() for p in paths):
         if len(paths) > 2:
-            raise ParameterError("one room takes one scan or two half scans; use --each for several rooms")
+            raise ParameterError("one room takes one scan or two half scans; use --each for several rooms, "
+                                 "or --registered for registered clouds of one room")
         return [Room(check_room_name(name) if name is not None else room_name(paths[0]), paths)]
-    files = []
-    for p in paths:
-        if not p.is_dir():
-            files.append(p)
-            continue
-        scans = sorted(f for f in p.iterdir() if f.suffix.lower() in SCAN_SUFFIXES)
-        if not scans:
-            raise ParameterError(f"{p}: no scan files in the folder ({' '.join(sorted(SCAN_SUFFIXES))})")
-        files += scans
+    files = [f for p in paths for f in (_scans_in(p) if p.is_dir() else [p])]
     rooms: dict[str, list[Path]] = {}
     for f in files:
         rooms.setdefault(room_name(f), []).append(f)
     return [Room(k, sorted(v)) for k, v in rooms.items()]
+
+
+def _scans_in(folder: Path) -> list[Path]:
+    scans = sorted(f for f in folder.iterdir() if f.suffix.lower() in SCAN_SUFFIXES)
+    if not scans:
+        raise ParameterError(f"{folder}: no scan files in the folder ({' '.join(sorted(SCAN_SUFFIXES))})")
+    return scans
 
 
 def room_name(path) -> str:
@@ -187,11 +193,12 @@ def check_out_dir(out_dir: Path) -> None:
 
 def convert_room(room: Room, out_dir: Path, formats, params: PipelineParams, units="auto", axes=None,
                  progress=None, stations=None) -> tuple[PipelineResult, list[Path]]:
-    """`stations`: None, or per scan its scanner's position in the file's own units and frame."""
+    """`stations`: None, or its scanner's position in the file's own units and frame: per scan, or with
+    `params.registered` per scan that records none (E57 records its own)."""
     scans = [read_scan(p, units=units, axes=axes) for p in room.scans]
-    if stations is not None:
-        params = dataclasses.replace(params, stations=tuple(
-            station_in_metres(s, scan.unit, axes) for s, scan in zip(stations, scans)))
+    if stations is not None or params.registered:
+        params = dataclasses.replace(params, stations=_given_stations(scans, stations or [], params.registered,
+                                                                      axes))
     result = Pipeline(scans, params, progress).run_all()
     with _writing_into(out_dir):
         finals = [out_dir / f"{room.name}{WRITERS[fmt][0]}" for fmt in formats]
@@ -215,6 +222,21 @@ def convert_room(room: Room, out_dir: Path, formats, params: PipelineParams, uni
                 raise _write_error(out_dir, err) from None
             raise
     return result, finals
+
+
+def _given_stations(scans, stations, registered, axes) -> tuple:
+    """Per scan, the --station given for it in metres, or None where its file records its own."""
+    takes = [k for k, scan in enumerate(scans) if scan.stations is None] if registered else range(len(scans))
+    if registered and len(stations) != len(takes):
+        bare = ", ".join(str(scans[k].path) for k in takes)
+        raise ParameterError(f"--registered: one --station per file that records none, in order ({bare}): "
+                             f"{len(stations)} given for {len(takes)}")
+    if len(stations) != len(takes):
+        raise ParameterError(f"one --station per scan: {len(stations)} given for {len(scans)} scans")
+    given = [None] * len(scans)
+    for k, station in zip(takes, stations):
+        given[k] = station_in_metres(station, scans[k].unit, axes)
+    return tuple(given)
 
 
 @contextmanager

@@ -30,7 +30,7 @@ def build_room(result, name, scene):
     paths, labels, source = result.report["scans"], np.asarray(result.labels), np.asarray(result.source)
     for index, path in enumerate(paths):
         mine = source == index
-        letter = "AB"[index]
+        letter = chr(ord("A") + index)  # scans A, B and, registered, C, D, ...
         obj = point_object(f"{room.name} scan {letter}", result.points[mine], rooms.collection_of(room),
                            parent=room, source=source[mine], label=labels[mine])
         obj["presure_scan"], obj["path"], obj["unit"] = letter, str(path), "m"  # levelled frame, metres
