@@ -25,7 +25,7 @@ from presure_addon.core.simulate.rooms import get_room
 from presure_addon.core.simulate.stations import ROOM5_STATIONS, scan_from_stations
 from conftest import layered_model, simulated
 from test_cli import run
-from test_readers_e57_las import write_e57, write_las
+from test_readers_e57_las import patched_e57, write_e57, write_las
 
 STRUCTURE = (FLOOR, CEILING, WALL, COLUMN)
 
@@ -207,6 +207,21 @@ def test_stations_of_two_rooms_50_m_apart_are_refused_in_one_line(tmp_path):
     assert not (tmp_path / "out").exists()
     with pytest.raises(ScanFileError, match="nearest return 31.8 m away"):  # room2's far wall from room5's station
         Pipeline([read_scan(path)]).run_all()
+
+
+def test_a_station_pose_of_nan_is_refused_naming_the_file(tmp_path):
+    """libE57 reads a pose value written as 'nan' as 0: the station would move to the origin unseen.
+    Both halves of the second station stand at x = 1.6; the first of them, scan 2, is named."""
+    good = write_e57(tmp_path / "good.e57", three_stations()[1][:4]).read_bytes()
+    third = good.index(b'<x type="Float">', [m for m in range(len(good)) if good.startswith(b"<translation", m)][2])
+    start = third + len(b'<x type="Float">')
+    value = good[start:good.index(b"<", start)]
+    assert float(value) == ROOM5_STATIONS[1][0][0] and len(value) >= 3  # the third half's station, x = 1.6
+    bad = tmp_path / "nan.e57"
+    bad.write_bytes(patched_e57(good, good[start - 16:start + len(value) + 1],
+                                good[start - 16:start] + b"nan".ljust(len(value)) + b"<"))
+    refused(run("convert", bad, "-o", tmp_path / "out"), f"{bad}: E57 scan 2 has an unusable pose: its "
+            "translation x is 'nan', not a finite number")
 
 
 def test_bad_stations_and_flags_are_one_line_errors(tmp_path):

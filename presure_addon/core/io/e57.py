@@ -4,11 +4,16 @@ Read through pye57's binding of libE57Format, imported only when an E57 file
 is read, so the rest of the core runs without it. Each scan in data3D is
 moved by its pose (rotation quaternion, translation) into the file's frame;
 the pose's translation is where that scan's scanner stood. Cartesian and
-spherical coordinates are read; points flagged invalid are dropped.
+spherical coordinates are read; points flagged invalid are dropped. A pose that is
+not finite is refused, also one written as a text libE57 reads as 0 ('nan').
 Per-point extras, when every scan has them: 'intensity' (float32, the file's
 own scale), 'red', 'green', 'blue' (float32, 0-1 over the file's colour
 limits) and the scan grid 'row', 'column' (int32).
 """
+import math
+import struct
+import xml.etree.ElementTree as ElementTree
+
 import numpy as np
 
 from ..errors import ScanFileError
@@ -42,6 +47,7 @@ def read_e57(path):
         if data3d is None or data3d.childCount() == 0:
             raise ScanFileError(path, "E57 file holds no scans (data3D is empty)")
         headers = [ScanHeader(data3d[k]) for k in range(data3d.childCount())]
+        _require_finite_pose_texts(path)
         return _read_scans(path, image, libe57, headers)
     except libe57.E57Exception as err:
         raise ScanFileError(path, f"E57 data cannot be read: {_first_line(err)}") from None
@@ -163,6 +169,37 @@ def _pose(path, header, index):
                          [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
                          [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
     return rotation, translation
+
+
+def _require_finite_pose_texts(path):
+    """Refuse a pose value written as a text that is not a finite number ('nan', 'inf'): libE57
+    reads those as 0, which would put that station silently at the origin. Read from the file's
+    XML section (E57 header: its physical offset and logical length; every page ends in a 4-byte
+    checksum, skipped), which libE57 has already found well formed."""
+    with open(path, "rb") as f:
+        data = f.read(48)
+        xml_offset, xml_length, page_size = struct.unpack_from("<QQQ", data, 24)
+        f.seek(xml_offset)
+        raw = f.read(xml_length + (xml_length // (page_size - 4) + 2) * 4)
+    text, at = bytearray(), 0
+    position = xml_offset
+    while len(text) < xml_length and at < len(raw):
+        take = min((position // page_size + 1) * page_size - 4 - position, xml_length - len(text))
+        text += raw[at:at + take]
+        at, position = at + take + 4, position + take + 4
+    root = ElementTree.fromstring(bytes(text))
+    namespace = root.tag[:root.tag.index("}") + 1] if root.tag.startswith("{") else ""
+    for index, scan in enumerate(root.findall(f"{namespace}data3D/{namespace}vectorChild")):
+        for part in scan.findall(f"{namespace}pose/*"):
+            for axis in part:
+                value = (axis.text or "").strip()
+                try:
+                    finite = not value or math.isfinite(float(value))
+                except ValueError:
+                    finite = False
+                if not finite:
+                    raise ScanFileError(path, f"E57 scan {index} has an unusable pose: its {part.tag[len(namespace):]} "
+                                        f"{axis.tag[len(namespace):]} is {value!r}, not a finite number")
 
 
 def _limits(path, libe57, node, index):
