@@ -6,7 +6,7 @@
     .venv/bin/python benchmarks/bench_pipeline.py real [TRIALS]   # the PCL scans as they are and perturbed
     .venv/bin/python benchmarks/bench_pipeline.py classes [NAME ...]  # the simulated room classes
     .venv/bin/python benchmarks/bench_pipeline.py confidence  # confidence and warnings, samples and classes
-    .venv/bin/python benchmarks/bench_pipeline.py stations    # Room 5 from three registered stations
+    .venv/bin/python benchmarks/bench_pipeline.py stations    # rooms from several registered stations
 
 Large scans are simulated once (a denser rig over Room 5, both halves) and
 cached in benchmarks/.cache/. Each size runs in a fresh process so its peak
@@ -285,29 +285,35 @@ def confidence_table():
 
 
 def station_rows():
-    """Quality rows of Room 5 scanned from three stations and registered in one frame (one Scan, as a
-    multi-station E57 reads), in the simulator's order and with the last station listed first; the
-    truth moved into the model's frame (levelled, centred on the first station listed)."""
+    """Quality rows of rooms scanned from several stations and registered in one frame (one Scan, as
+    a multi-station E57 reads): Room 5 from three stations and the L office from two, each in the
+    simulator's order and with the last station listed first; the truth moved into the model's frame
+    (levelled, centred on the station the report names)."""
     from presure_addon.core.model import RoomModel
+    from presure_addon.core.simulate.room_classes import ROOM_CLASSES
     from presure_addon.core.simulate.rooms import get_room
     from presure_addon.core.simulate.samples import asbuilt
-    from presure_addon.core.simulate.stations import ROOM5_STATIONS, scan_from_stations
+    from presure_addon.core.simulate.stations import L_OFFICE_STATIONS, ROOM5_STATIONS, scan_from_stations
 
-    room = get_room("room5")
-    halves = scan_from_stations(room, ROOM5_STATIONS)
-    for name, order in (("room5, 3 stations", range(6)), ("room5, 3 stations, last first", (4, 5, 2, 3, 0, 1))):
-        chosen = [halves[k] for k in order]
-        scan = Scan(np.vstack([h.points @ h.rotation.T + h.origin for h in chosen]), name, "m", ["x", "y", "z"], {},
-                    stations=np.array([h.origin for h in chosen]),
-                    station_index=np.repeat(np.arange(len(chosen)), [len(h.points) for h in chosen]).astype(np.uint16))
-        res = Pipeline([scan]).run_all()
-        world = room.truth_model()
-        first = chosen[0].origin
-        truth = RoomModel(world.footprint - first[:2], -first[2], [type(c)(c.height, c.polygon - first[:2])
-                                                                    for c in world.ceilings],
-                          world.walls, [type(c)(c.polygon - first[:2]) for c in world.columns])
-        yield score_model(name, truth.to_dict(), asbuilt(truth), None, np.concatenate([h.labels for h in chosen]),
-                          res.model, res.labels, None, res.report["timings_s"]["total"])
+    l_office = ROOM_CLASSES["l_office"]
+    for name, room, stations, rig in (("room5", get_room("room5"), ROOM5_STATIONS, None),
+                                      ("l_office", l_office.build(), L_OFFICE_STATIONS, l_office.rig)):
+        halves = scan_from_stations(room, stations, **({"rig": rig} if rig else {}))
+        last_first = [k for s in reversed(range(len(stations))) for k in (2 * s, 2 * s + 1)]
+        for how, order in (("", range(len(halves))), (", last first", last_first)):
+            chosen = [halves[k] for k in order]
+            label = f"{name}, {len(stations)} stations{how}"
+            scan = Scan(np.vstack([h.points @ h.rotation.T + h.origin for h in chosen]), label, "m",
+                        ["x", "y", "z"], {}, stations=np.array([h.origin for h in chosen]),
+                        station_index=np.repeat(np.arange(len(chosen)), [len(h.points) for h in chosen]).astype(np.uint16))
+            res = Pipeline([scan]).run_all()
+            world = room.truth_model()
+            centre = chosen[res.report["registration"]["centred_on"]].origin
+            truth = RoomModel(world.footprint - centre[:2], -centre[2], [type(c)(c.height, c.polygon - centre[:2])
+                                                                          for c in world.ceilings],
+                              world.walls, [type(c)(c.polygon - centre[:2]) for c in world.columns])
+            yield score_model(label, truth.to_dict(), asbuilt(truth), None, np.concatenate([h.labels for h in chosen]),
+                              res.model, res.labels, None, res.report["timings_s"]["total"])
 
 
 if __name__ == "__main__":

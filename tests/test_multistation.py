@@ -5,8 +5,8 @@ thesis rig from three places in it (core/simulate/stations.py), each a full turn
 its own height and heading, and written as one E57 in the simulator's world frame, every half
 with its true pose: the file is registered and the pipeline must not register it again. The truth
 is the simulator's room in that world frame; the model's frame is levelled and centred on the
-first station the file lists, so a model point p is the world point p + that station (the world
-is level: the levelling's turn is 0.004 degrees, 0.4 mm at 6 m). The figures:
+station the report names (`registration.centred_on`), so a model point p is the world point
+p + that station (the world is level: the levelling's turn is 0.004 degrees, 0.4 mm at 6 m). The figures:
 `.venv/bin/python benchmarks/bench_pipeline.py stations`.
 """
 import functools
@@ -17,12 +17,13 @@ import pytest
 
 from presure_addon.core import geometry2d as g2
 from presure_addon.core.errors import ParameterError, ScanFileError
-from presure_addon.core.io import read_scan
+from presure_addon.core.io import Scan, read_scan
 from presure_addon.core.labels import label_points
 from presure_addon.core.model import CEILING, CLUTTER, COLUMN, FLOOR, NOISE, WALL
 from presure_addon.core.pipeline import Pipeline, PipelineParams
+from presure_addon.core.simulate.room_classes import ROOM_CLASSES
 from presure_addon.core.simulate.rooms import get_room
-from presure_addon.core.simulate.stations import ROOM5_STATIONS, scan_from_stations
+from presure_addon.core.simulate.stations import L_OFFICE_STATIONS, ROOM5_STATIONS, scan_from_stations
 from conftest import layered_model, simulated
 from test_cli import run
 from test_readers_e57_las import patched_e57, write_e57, write_las
@@ -40,12 +41,14 @@ def three_stations():
 
 
 def converted(folder, order=(0, 1, 2, 3, 4, 5)):
-    """(room, Pipeline result, true labels in the file's order, first station) of the E57 with its halves in `order`."""
+    """(room, Pipeline result, true labels in the file's order, the station the model is centred on)
+    of the E57 with its halves in `order`."""
     room, scans, labels = three_stations()
     folder.mkdir(parents=True, exist_ok=True)
     path = write_e57(folder / "room5_stations.e57", [scans[k] for k in order])
     result = Pipeline([read_scan(path)]).run_all()
-    return room, result, np.concatenate([labels[k] for k in order]), scans[order[0]]["origin"]
+    centre = scans[order[result.report["registration"]["centred_on"]]]["origin"]
+    return room, result, np.concatenate([labels[k] for k in order]), centre
 
 
 @pytest.fixture(scope="module")
@@ -53,14 +56,14 @@ def from_three_stations(tmp_path_factory):
     return converted(tmp_path_factory.mktemp("stations"))
 
 
-def in_world(model_xy, first):
-    return np.asarray(model_xy) + first[:2]
+def in_world(model_xy, centre):
+    return np.asarray(model_xy) + centre[:2]
 
 
 def test_three_stations_in_one_e57_are_one_room_as_simulated(from_three_stations):
-    room, result, true, first = from_three_stations
+    room, result, true, centre = from_three_stations
     model, truth = result.model, room.truth_model()
-    footprint = in_world(model.footprint, first)
+    footprint = in_world(model.footprint, centre)
     corners = [np.linalg.norm(truth.footprint - c, axis=1).min() for c in footprint]
     # The single-station targets (docs/benchmarks.md: IoU >= 0.99, corners <= 1.5 cm, height <= 1 cm;
     # Room 5 from one station: 0.9972, 0.75 cm, 0.33 cm). Measured here: 0.9986, 0.29 cm, 0.30 cm.
@@ -68,9 +71,9 @@ def test_three_stations_in_one_e57_are_one_room_as_simulated(from_three_stations
     assert g2.polygon_iou(footprint, truth.footprint) >= 0.995
     assert np.median(corners) <= 0.01 and max(corners) <= 0.015
     assert abs(model.height - room.height) <= 0.01  # the rig's range bias is 3 mm
-    assert abs(model.floor_z - (-first[2])) <= 0.01  # the floor 0.45 m below the first station
+    assert abs(model.floor_z - (-centre[2])) <= 0.01  # the floor 0.45 m below that station
     pillar = room.truth_model().columns[0].polygon
-    assert [g2.polygon_iou(in_world(c.polygon, first), pillar) > 0.5 for c in model.columns] == [True]
+    assert [g2.polygon_iou(in_world(c.polygon, centre), pillar) > 0.5 for c in model.columns] == [True]
     labels = result.labels
     # Noise recall and structure lost, as the benchmark scores them (targets >= 97 %, <= 0.5 %;
     # measured 0.986 and 0.0016).
@@ -85,8 +88,8 @@ def test_three_stations_in_one_e57_are_one_room_as_simulated(from_three_stations
 def test_returns_seen_through_the_windows_and_the_door_are_noise(from_three_stations):
     """Beyond the true walls by 0.2 m a return is outside every surface's labelling tolerance
     (3.5 cm + 0.6 % of its range: under 11 cm at the 12 m the room allows), whichever station saw it."""
-    room, result, true, first = from_three_stations
-    world = in_world(result.points[:, :2], first)
+    room, result, true, centre = from_three_stations
+    world = in_world(result.points[:, :2], centre)
     footprint = room.truth_model().footprint
     beyond = ~g2.point_in_polygon(world, footprint) & (g2.distance_to_boundary(world, footprint) > 0.2)
     seen_from = result.report["stations"]
@@ -96,13 +99,13 @@ def test_returns_seen_through_the_windows_and_the_door_are_noise(from_three_stat
 
 
 def test_doors_and_windows_are_found_from_every_station(from_three_stations):
-    room, result, _, first = from_three_stations
+    room, result, _, centre = from_three_stations
     truth = []
     for opening in room.openings:
         p, t, _ = room.wall_frame(opening.wall)
         truth.append((opening.wall, "door" if opening.kind == "door" else "window",
                       p + t * opening.t0, p + t * opening.t1, opening.z0, opening.z1))
-    found = [(o.wall, o.kind, in_world(o.start, first), in_world(o.end, first), o.sill, o.head)
+    found = [(o.wall, o.kind, in_world(o.start, centre), in_world(o.end, centre), o.sill, o.head)
              for o in result.model.openings]
     assert sorted((w, k) for w, k, *_ in found) == sorted((w, k) for w, k, *_ in truth)
     ends, heights = [], []
@@ -121,20 +124,46 @@ def test_doors_and_windows_are_found_from_every_station(from_three_stations):
 
 
 def test_the_room_does_not_depend_on_which_station_the_file_lists_first(tmp_path, from_three_stations):
-    _, ours, _, first = from_three_stations
+    _, ours, _, centre = from_three_stations
     order = (4, 5, 2, 3, 0, 1)
-    _, theirs, _, their_first = converted(tmp_path, order)
-    a, b = in_world(ours.model.footprint, first), in_world(theirs.model.footprint, their_first)
+    _, theirs, _, their_centre = converted(tmp_path, order)
+    # Either way the model is centred on the station by the window wall, nearest the room's middle.
+    assert np.array_equal(centre, their_centre) and list(centre) == list(ROOM5_STATIONS[0][0])
+    a, b = in_world(ours.model.footprint, centre), in_world(theirs.model.footprint, their_centre)
     # Only the fitting stages' random sample of 150,000 of the 150,031 returns differs (drawn in the
     # file's order): measured 0.2 mm between the outlines, the same height, one label in 150,031.
     assert max(np.linalg.norm(a - c, axis=1).min() for c in b) <= 0.001
     assert abs(ours.model.height - theirs.model.height) <= 0.001
-    assert abs((ours.model.floor_z + first[2]) - (theirs.model.floor_z + their_first[2])) <= 0.001
+    assert abs((ours.model.floor_z + centre[2]) - (theirs.model.floor_z + their_centre[2])) <= 0.001
     # The same label for the same return (the points come in the file's order).
     sizes = [len(s["points"]) for s in three_stations()[1]]
     starts = np.cumsum([0] + sizes)
     reordered = np.concatenate([ours.labels[starts[k]:starts[k + 1]] for k in order])
     assert np.mean(reordered == theirs.labels) >= 0.9999
+
+
+def test_an_l_is_the_l_whichever_of_its_stations_the_file_lists_first():
+    """The L office (room_classes.py, its heavy-tailed rig) from where its legs meet, which sees the
+    whole L, and from the far leg, which does not. The footprint is what the model's centre station
+    sees as outermost, so the pipeline centres on the station nearest the middle of what they saw:
+    listed second, it is still the one. Single-station L office (docs/benchmarks.md, registered
+    halves): IoU 0.990, corners 0.58-0.63 cm; measured here 0.9984 and 0.32 cm, in either order."""
+    l_office = ROOM_CLASSES["l_office"]
+    room = l_office.build()
+    halves = scan_from_stations(room, L_OFFICE_STATIONS, rig=l_office.rig)
+    truth = room.truth_model()
+    for order in ((0, 1, 2, 3), (2, 3, 0, 1)):
+        chosen = [halves[k] for k in order]
+        scan = Scan(np.vstack([h.points @ h.rotation.T + h.origin for h in chosen]), "l_office.e57", "m",
+                    ["x", "y", "z"], {}, stations=np.array([h.origin for h in chosen]),
+                    station_index=np.repeat(np.arange(4), [len(h.points) for h in chosen]).astype(np.uint16))
+        result = Pipeline([scan]).run_all()
+        centre = chosen[result.report["registration"]["centred_on"]].origin
+        assert list(centre) == list(L_OFFICE_STATIONS[0][0])
+        footprint = in_world(result.model.footprint, centre)
+        corners = [np.linalg.norm(truth.footprint - c, axis=1).min() for c in footprint]
+        assert len(footprint) == 6 and g2.polygon_iou(footprint, truth.footprint) >= 0.995
+        assert max(corners) <= 0.015 and abs(result.model.height - room.height) <= 0.01
 
 
 def test_a_floor_return_is_judged_along_the_beam_from_its_own_station():
@@ -158,10 +187,11 @@ def test_the_halves_of_one_station_with_their_poses_are_not_registered_again(tmp
     path = write_e57(tmp_path / "room5.e57", [{"points": h.points, "rotation": h.rotation, "origin": h.origin}
                                                for h in sim.halves])
     result = Pipeline([read_scan(path)]).run_all()
-    first = sim.halves[0].origin
+    registration = result.report["registration"]
+    assert registration == {"from_file": True, "stations": 2, "centred_on": registration["centred_on"]}
+    centre = sim.halves[registration["centred_on"]].origin
     truth = sim.room.truth_model()
-    assert result.report["registration"] == {"from_file": True, "stations": 2}
-    assert g2.polygon_iou(in_world(result.model.footprint, first), truth.footprint) >= 0.995
+    assert g2.polygon_iou(in_world(result.model.footprint, centre), truth.footprint) >= 0.995
     assert abs(result.model.height - truth.ceilings[0].height) <= 0.01
 
 
@@ -181,7 +211,8 @@ def test_several_registered_files_with_their_stations_are_one_room(tmp_path):
     assert "4 stations registered in the files" in done.stdout  # the E57 holds two halves
     report = json.loads((tmp_path / "out" / "room5.report.json").read_text())
     assert [s["scan"] for s in report["stations"]] == [str(f) for f in (files[0], files[0], files[1], files[2])]
-    footprint = in_world(np.array(report["room"]["footprint"]), scans[0]["origin"])
+    stations = [scans[0]["origin"], scans[1]["origin"], *(np.array(p) for p, _ in ROOM5_STATIONS[1:])]
+    footprint = in_world(np.array(report["room"]["footprint"]), stations[report["registration"]["centred_on"]])
     truth = room.truth_model()
     corners = [np.linalg.norm(truth.footprint - c, axis=1).min() for c in footprint]
     assert g2.polygon_iou(footprint, truth.footprint) >= 0.995 and max(corners) <= 0.015

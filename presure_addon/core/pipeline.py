@@ -11,7 +11,8 @@ fixed long before millions of points, and this keeps large scans near O(n).
 
 A room is one scan, two half scans registered here, or registered clouds of several stations
 (a multi-station E57, or files given as `registered`): those share one frame already, so they are
-levelled once and not registered again, and every point is measured from its own station
+levelled once about their central station and not registered again, and every point is measured
+from its own station
 (`station_of_point`, `origins`) in the noise stage, the labels, the clutter stage, the doors and
 windows and the confidence.
 """
@@ -50,7 +51,8 @@ class PipelineParams:
     range_noise: tuple = RANGE_NOISE  # the scanner's range sigma, a + b * range metres
     # Per scan, where its scanner stood in the scan's own frame (metres): for registered clouds
     # whose origin is not the scanner. None (for all, or for one scan): the station its file records
-    # (E57), else the origin. The model's frame is centred on the first scan's (first) station.
+    # (E57), else the origin. The model's frame is centred on the first scan's station (registered
+    # clouds: on their central station, see _central_station).
     stations: tuple | None = None
     # The scans are registered clouds in one frame, the stations of one room: one levelling for
     # all of them and no registration. A file recording several stations (E57) is always one.
@@ -97,6 +99,26 @@ def _stations_of(scan, given):
     return stations, (np.zeros(len(scan.points), np.uint16) if which is None else np.asarray(which, np.uint16))
 
 
+CENTRE_CELL_M = 0.25  # plan cells of the returns, for the middle of what the stations saw
+CENTRE_POINTS = 1_000_000  # at most this many returns (every k-th) place those cells
+
+
+def _central_station(points, stations) -> int:
+    """The station nearest the middle of the plan the stations saw: the centroid of the plan cells
+    their returns fall in, however densely each was scanned. The model's frame is centred on it and
+    the footprint is what it sees as outermost (modelling.py), so of a room that not every station
+    sees whole (an L), it is the middle one, not whichever the file lists first. Of stations at one
+    place (the halves of a turn) the first listed."""
+    cells = np.floor(points[::max(1, len(points) // CENTRE_POINTS), :2] / CENTRE_CELL_M).astype(np.int64)
+    low = cells.min(axis=0)
+    cells -= low
+    rows = int(cells[:, 1].max()) + 1
+    occupied = np.divmod(np.unique(cells[:, 0] * rows + cells[:, 1]), rows)  # one key a cell: fast to unique
+    middle = (np.column_stack(occupied).mean(axis=0) + low + 0.5) * CENTRE_CELL_M
+    distance = np.round(np.linalg.norm(np.asarray(stations)[:, :2] - middle, axis=1), 3)  # mm: one place
+    return int(np.argmin(distance))
+
+
 class Pipeline:
     def __init__(self, scans, params: PipelineParams | None = None, progress=None):
         self.scans = list(scans)
@@ -125,6 +147,7 @@ class Pipeline:
         self.timings: dict[str, float] = {}
         self.source = np.concatenate([np.full(len(s.points), k, np.uint8) for k, s in enumerate(self.scans)])
         self._origins = None  # registered: each station in the model frame, once levelled
+        self.centre_station = 0  # the model frame's origin: registered clouds choose it, see _central_station
         self._halves: list[_Half] | None = None
         self.noise: noise_stage.NoiseResult | None = None
         self.registration: RegistrationResult | None = None
@@ -172,7 +195,7 @@ class Pipeline:
 
     def _remove_noise_registered(self, rng, share):
         """Registered clouds: each station's points cleaned from that station, then one levelling of
-        the whole cloud about the first station (the stations share one frame, so one floor)."""
+        the whole cloud about the central station (the stations share one frame, so one floor)."""
         points = np.vstack([scan.points for scan in self.scans])
         names = [str(self.scans[k].path) for k in self.station_scan]
         sanity.check_stations(points, self.station_of_point, self.stations, names)
@@ -183,9 +206,11 @@ class Pipeline:
             mine = np.flatnonzero(self.station_of_point == s)
             keep[mine], sample[mine], normals[mine] = self._clean_station(
                 points[mine] - station, drawn[mine], f"{names[s]}: station {s}")
-        centred = points - self.stations[0]
+        self.centre_station = _central_station(points, self.stations)
+        centre = self.stations[self.centre_station]
+        centred = points - centre
         lev = level(centred[sample], normals[sample])
-        self._origins = list((self.stations - self.stations[0]) @ lev.rotation.T)
+        self._origins = list((self.stations - centre) @ lev.rotation.T)
         self._halves = [_Half(centred @ lev.rotation.T, normals @ lev.rotation.T, lev.floor_z, keep, sample,
                               lev.tilt_deg)]
         self._registered = True  # in the file's frame already

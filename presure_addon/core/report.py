@@ -33,7 +33,8 @@ def build_report(pipe, labels) -> dict:
             wall["seen"] = round(evidence.seen, 3)
             wall["confidence"] = round(evidence.confidence, 3)
     if pipe.registered:  # the files' poses are the registration
-        report["registration"] = {"from_file": True, "stations": len(pipe.stations)}
+        report["registration"] = {"from_file": True, "stations": len(pipe.stations),
+                                  "centred_on": pipe.centre_station}
         seen = np.bincount(pipe.station_of_point, minlength=len(pipe.stations))
         report["stations"] = [{"scan": str(pipe.scans[k].path), "position_m": [round(float(v), 4) for v in at],
                                "model_frame_m": [round(float(v), 4) for v in origin], "points": int(n)}

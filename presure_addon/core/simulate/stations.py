@@ -19,6 +19,9 @@ from .scanner import HalfScan, RigParams, scan_half
 # Room 5 (the trapezium): by the window wall, and in the two far corners by the door, tripods of
 # three heights; each sees the whole room, which is convex. (station x, y, z in metres, heading degrees)
 ROOM5_STATIONS = (((4.2, 1.25, 0.45), -5.0), ((1.6, 4.8, 0.55), 60.0), ((6.6, 4.6, 0.40), 200.0))
+# The L office of room_classes.py: its own station where the legs meet, which sees the whole L, and
+# one in the far leg, which does not see the first leg's far end.
+L_OFFICE_STATIONS = (((3.1, 2.9, 0.45), 33.0), ((2.0, 6.0, 0.50), 120.0))
 
 
 def scan_from_stations(room: SimRoom, stations, seed: int = 100, rig: RigParams = RigParams()) -> list[HalfScan]:
