@@ -95,6 +95,7 @@ def ceiling_cover(model: RoomModel, ceiling_points) -> float:
 
 
 STATION_REACH_M = 1.5  # in plan, from a station to what another station of its room saw; see check_stations
+STATION_CHECK_POINTS = 1_000_000  # at most this many returns (every k-th) are measured from each station
 
 
 def check_stations(points, station_of_point, stations, names) -> None:
@@ -110,11 +111,14 @@ def check_stations(points, station_of_point, stations, names) -> None:
     count = len(stations)
     if count < 2:
         return
-    plan, at = np.asarray(points, float)[:, :2], np.asarray(stations, float)
+    step = max(1, len(points) // STATION_CHECK_POINTS)
+    plan, seen_from = np.asarray(points, float)[::step, :2], np.asarray(station_of_point)[::step]
+    at = np.asarray(stations, float)
     # reach[s, t]: how near station s in plan station t saw anything
-    reach = np.zeros((count, count))
+    reach = np.full((count, count), np.inf)
+    np.fill_diagonal(reach, 0.0)
     for t in range(count):
-        seen = plan[station_of_point == t]
+        seen = plan[seen_from == t]
         for s in range(count):
             if s != t and len(seen):
                 reach[s, t] = np.sqrt(np.min(np.sum((seen - at[s, :2]) ** 2, axis=1)))
