@@ -42,7 +42,8 @@ def build_parser(prog=None) -> argparse.ArgumentParser:
                           description="Run noise removal, registration, clutter removal, modelling and assessment.")
     conv.add_argument("scans", nargs="+", metavar="SCAN",
                       help="SCAN_A [SCAN_B] (two halves of one room), or with --each / folders: one room per scan "
-                           "(NAME_a.* and NAME_b.* in a folder pair up)")
+                           "(NAME_a.* and NAME_b.* in a folder pair up), or with --registered: registered clouds "
+                           "of one room")
     conv.add_argument("-o", "--output", required=True, type=Path, metavar="OUT_DIR")
     conv.add_argument("--name", help="room name for the output files (default: SCAN_A's name)")
     conv.add_argument("--each", action="store_true", help="every scan (or pair) is its own room")
