@@ -18,7 +18,7 @@ HEADLINES = {
 
 
 def stage_figures(stage, result):
-    """The figures of one core stage result (None: a one-scan registration) as plain values."""
+    """The figures of one core stage result (None: no registration, one scan or registered stations) as plain values."""
     if result is None:
         return {}
     values = dict(result.figures)
@@ -36,7 +36,7 @@ def headline(stage, figures):
 def summary(stage, figures):
     """One status-bar line."""
     if stage == "registration" and not figures:
-        return "Registration: one scan, nothing to register"
+        return "Registration: one scan, or stations registered in the file: nothing to register"
     return f"{HEADLINES[stage][0]}: {', '.join(headline(stage, figures)) or 'done'}"
 
 
