@@ -86,8 +86,10 @@ def test_three_stations_in_one_e57_are_one_room_as_simulated(from_three_stations
 
 
 def test_returns_seen_through_the_windows_and_the_door_are_noise(from_three_stations):
-    """Beyond the true walls by 0.2 m a return is outside every surface's labelling tolerance
-    (3.5 cm + 0.6 % of its range: under 11 cm at the 12 m the room allows), whichever station saw it."""
+    """A return 0.2 m beyond the true walls is outside the walls' labelling tolerance (3.5 cm + 0.6 %
+    of its range) unless measured from over 27.5 m, and the model's walls are within 1.5 cm of the
+    true ones: what the simulator puts outside (a corridor 1.8 m deep behind the door, a facade 12 m
+    beyond the windows) is all noise, from whichever station it was seen."""
     room, result, true, centre = from_three_stations
     world = in_world(result.points[:, :2], centre)
     footprint = room.truth_model().footprint

@@ -208,7 +208,7 @@ class Pipeline:
                 points[mine] - station, drawn[mine], f"{names[s]}: station {s}")
         self.centre_station = _central_station(points, self.stations)
         centre = self.stations[self.centre_station]
-        centred = points - centre
+        centred = np.subtract(points, centre, out=points)  # the stacked copy is ours: no second one
         lev = level(centred[sample], normals[sample])
         self._origins = list((self.stations - centre) @ lev.rotation.T)
         self._halves = [_Half(centred @ lev.rotation.T, normals @ lev.rotation.T, lev.floor_z, keep, sample,
