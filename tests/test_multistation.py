@@ -168,6 +168,21 @@ def test_an_l_is_the_l_whichever_of_its_stations_the_file_lists_first():
         assert max(corners) <= 0.015 and abs(result.model.height - room.height) <= 0.01
 
 
+def test_a_station_left_without_points_takes_no_part(from_three_stations):
+    """A station can keep no points (read_scan's max_points drops a small scan, or every point of a
+    scan is flagged invalid): 50 m away, it is neither refused as another room nor the centre."""
+    room, scans, _ = three_stations()
+    _, result, _, centre = from_three_stations
+    scan = Scan(np.vstack([s["points"] @ s["rotation"].T + s["origin"] for s in scans]), "with_empty.e57", "m",
+                ["x", "y", "z"], {}, stations=np.array([s["origin"] for s in scans] + [[50.0, 0.0, 0.45]]),
+                station_index=np.repeat(np.arange(6), [len(s["points"]) for s in scans]).astype(np.uint16))
+    with_empty = Pipeline([scan]).run_all()
+    assert with_empty.report["stations"][6]["points"] == 0
+    assert scans[with_empty.report["registration"]["centred_on"]]["origin"].tolist() == list(centre)
+    # The same room as from the file without it (which holds the points to about 20 microns).
+    assert np.abs(with_empty.model.footprint - result.model.footprint).max() <= 0.0005
+
+
 def test_a_floor_return_is_judged_along_the_beam_from_its_own_station():
     """Hand-computed: a station 0.1 m above the frame's origin (0.55 m above the floor at z = -0.45)
     sees the floor at plan (4, 0) from range sqrt(4**2 + 0.5335**2) = 4.0354 m, under a tolerance of

@@ -103,12 +103,12 @@ CENTRE_CELL_M = 0.25  # plan cells of the returns, for the middle of what the st
 CENTRE_POINTS = 1_000_000  # at most this many returns (every k-th) place those cells
 
 
-def _central_station(points, stations) -> int:
+def _central_station(points, stations, station_of_point) -> int:
     """The station nearest the middle of the plan the stations saw: the centroid of the plan cells
     their returns fall in, however densely each was scanned. The model's frame is centred on it and
     the footprint is what it sees as outermost (modelling.py), so of a room that not every station
     sees whole (an L), it is the middle one, not whichever the file lists first. Of stations at one
-    place (the halves of a turn) the first listed."""
+    place (the halves of a turn) the first listed; a station that saw nothing is never chosen."""
     cells = np.floor(points[::max(1, len(points) // CENTRE_POINTS), :2] / CENTRE_CELL_M).astype(np.int64)
     low = cells.min(axis=0)
     cells -= low
@@ -116,6 +116,7 @@ def _central_station(points, stations) -> int:
     occupied = np.divmod(np.unique(cells[:, 0] * rows + cells[:, 1]), rows)  # one key a cell: fast to unique
     middle = (np.column_stack(occupied).mean(axis=0) + low + 0.5) * CENTRE_CELL_M
     distance = np.round(np.linalg.norm(np.asarray(stations)[:, :2] - middle, axis=1), 3)  # mm: one place
+    distance[np.bincount(station_of_point, minlength=len(stations)) == 0] = np.inf
     return int(np.argmin(distance))
 
 
@@ -204,9 +205,11 @@ class Pipeline:
         drawn = rng.random(len(points)) < share
         for s, station in enumerate(self.stations):
             mine = np.flatnonzero(self.station_of_point == s)
+            if not len(mine):  # a scan whose every point the file flags invalid
+                continue
             keep[mine], sample[mine], normals[mine] = self._clean_station(
                 points[mine] - station, drawn[mine], f"{names[s]}: station {s}")
-        self.centre_station = _central_station(points, self.stations)
+        self.centre_station = _central_station(points, self.stations, self.station_of_point)
         centre = self.stations[self.centre_station]
         centred = np.subtract(points, centre, out=points)  # the stacked copy is ours: no second one
         lev = level(centred[sample], normals[sample])

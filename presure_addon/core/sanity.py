@@ -105,34 +105,35 @@ def check_stations(points, station_of_point, stations, names) -> None:
     over it are in another station's view, within centimetres of the station in plan (a half scan
     sees one hemisphere, so of two stations at least one sees the other's place). Two stations are
     linked when either saw a return within STATION_REACH_M of the other; all must be linked, through
-    one another, to the first. Stations of two rooms, or a pose off by metres, are not.
+    one another, to the first (a station without returns takes no part). Stations of two rooms, or a
+    pose off by metres, are not.
     `names[s]`: the file station `s` came from.
     """
-    count = len(stations)
-    if count < 2:
-        return
     step = max(1, len(points) // STATION_CHECK_POINTS)
     plan, seen_from = np.asarray(points, float)[::step, :2], np.asarray(station_of_point)[::step]
     at = np.asarray(stations, float)
-    # reach[s, t]: how near station s in plan station t saw anything
-    reach = np.full((count, count), np.inf)
-    np.fill_diagonal(reach, 0.0)
-    for t in range(count):
-        seen = plan[seen_from == t]
-        for s in range(count):
-            if s != t and len(seen):
-                reach[s, t] = np.sqrt(np.min(np.sum((seen - at[s, :2]) ** 2, axis=1)))
-    linked = np.minimum(reach, reach.T) <= STATION_REACH_M
-    room, grown = {0}, True
+    # Stations without returns have nothing to place them by: they take no part.
+    present = np.flatnonzero(np.bincount(seen_from, minlength=len(at))).tolist()
+    if len(present) < 2:
+        return
+    seen = {t: plan[seen_from == t] for t in present}
+    # reach[s][t]: how near station s in plan station t saw anything
+    reach = {s: {t: float(np.sqrt(np.min(np.sum((seen[t] - at[s, :2]) ** 2, axis=1)))) for t in present if t != s}
+             for s in present}
+
+    def apart(s, t):
+        return min(reach[s][t], reach[t][s])
+
+    room, grown = {present[0]}, True
     while grown:
         grown = False
-        for s in range(count):
-            if s not in room and any(linked[s, t] for t in room):
+        for s in present:
+            if s not in room and any(apart(s, t) <= STATION_REACH_M for t in room):
                 room.add(s)
                 grown = True
-    if len(room) < count:
-        s = min(set(range(count)) - room)
-        gap = min(min(reach[s, t], reach[t, s]) for t in room)
+    if len(room) < len(present):
+        s = min(set(present) - room)
+        gap = min(apart(s, t) for t in room)
         others = f"station{'s' * (len(room) > 1)} {', '.join(map(str, sorted(room)))}"
         raise ScanFileError(names[s], f"station {s} at ({', '.join(f'{v:.2f}' for v in at[s])}) m and {others} "
                             f"saw nothing of each other's surroundings (the nearest return {gap:.1f} m away in "
