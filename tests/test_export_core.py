@@ -420,6 +420,11 @@ def test_report_html_figures_are_report_json_s(room):
     text = " ".join(root.itertext())
     for developer_label in ("rotation_deg", "inlier_points", "residual_m", "translation_m", "reference_walls"):
         assert developer_label not in text
+    # what may be wrong, each warning as report.json has it; how far the scan supports each wall
+    assert [" ".join(li.itertext()) for li in root.iter("li")] == [w["message"] for w in report["warnings"]]
+    walls = [row for row in cells if row and row[0].startswith("wall ") and len(row) == 4]
+    assert [(row[2], row[3]) for row in walls] == [(str(w["seen"]), str(w["confidence"])) for w in r["walls"]]
+    assert values["confidence: how far the scan supports the room (0 to 1)"] == str(r["confidence"])
     doors_and_windows = [row for row in cells if row and row[0] in ("door", "window")]
     assert [(row[0], row[3], row[4]) for row in doors_and_windows] == [
         (o["kind"], str(o["sill"]), str(o["head"])) for o in r["openings"]]

@@ -24,7 +24,8 @@ STYLE = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;color:#222}
 
 def report_html(report: dict, name: str) -> str:
     room = report["room"]
-    sections = [f"<h1>{escape(name)}: PreSuRe assessment</h1>", _scans(report), _room(room), _openings(room),
+    sections = [f"<h1>{escape(name)}: PreSuRe assessment</h1>", _warnings(report), _scans(report), _room(room),
+                _walls(room), _openings(room),
                 _quality(report), _registration(report), _timings(report),
                 "<h2>As-built plan</h2>", plan_svg(RoomModel.from_dict(room), name, figures=room), _renders(name)]
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"/>"
@@ -65,9 +66,31 @@ def _room(room: dict) -> str:
         rows.append(("walls drawn to (the highest wall point seen)", room["wall_top_seen"], "m"))
     rows += [(f"wall {k + 1} length" + ("" if w["observed"] else " (open side, not scanned)"), w["length"], "m")
              for k, w in enumerate(room["walls"])]
+    if "confidence" in room:
+        rows.append(("confidence: how far the scan supports the room (0 to 1)", room["confidence"], ""))
     note = ("<p>Partial scan: the room is closed along the edge of what the scanner saw.</p>"
             if room.get("partial") else "")
     return "<h2>Room</h2>" + note + _table(rows, ("dimension", "value", "unit"))
+
+
+def _warnings(report) -> str:
+    """What may be wrong, first: each warning as the command line printed it."""
+    warnings = report.get("warnings", [])
+    if not warnings:
+        return ""
+    items = "".join(f"<li>{escape(w['message'])}</li>" for w in warnings)
+    return ("<h2>Warnings</h2><p>What the scan leaves in doubt (walls are counted from 0 here, as in "
+            f"the report's data):</p><ul>{items}</ul>")
+
+
+def _walls(room: dict) -> str:
+    walls = room["walls"]
+    if not walls or "confidence" not in walls[0]:
+        return ""
+    rows = [(f"wall {k + 1}", w["length"], w["seen"], w["confidence"]) for k, w in enumerate(walls)]
+    return ("<h2>Walls</h2><p>Seen: the share of a wall's length the scan showed. Confidence: that share, "
+            "times how closely its points fit it and how many there are (0 to 1).</p>"
+            + _table(rows, ("wall", "length (m)", "seen", "confidence")))
 
 
 def _openings(room: dict) -> str:
