@@ -73,6 +73,19 @@ def test_run_all_on_two_halves(sample_scans):
     assert "height_2" in room
 
 
+def test_run_all_reports_the_warnings_and_keeps_them_for_the_panel(sample_scans, capfd):
+    room = import_room(sample_scans["room4"])
+    capfd.readouterr()
+    assert bpy.ops.presure.run_all() == {"FINISHED"}
+    out = capfd.readouterr().out
+    warnings = stages.stored_warnings(room)
+    # room4's halves share two parallel walls only: the shift along them is not fixed by anything they share
+    assert any(w.startswith("the second half's shift along the bearing") for w in warnings)
+    assert all(w in out for w in warnings)  # each one a WARNING report of the operator
+    bpy.ops.presure.remove_noise()  # a stage before the assessment: the last assessment's warnings stay
+    assert stages.stored_warnings(room) == warnings
+
+
 def test_rerunning_a_stage_replaces_only_its_result(sample_scans):
     room = import_room(sample_scans["room1"])
     bpy.ops.presure.remove_clutter()

@@ -56,8 +56,11 @@ def scan_of(obj):
 
 
 def add_stage(room, output):
-    """Store one StageOutput: a point object (not for assessment), the model, the figures."""
+    """Store one StageOutput: a point object (not for assessment), the model, the figures; with the
+    assessment, the run's warnings as ``room["presure_warnings"]``, one message a line."""
     store_figures(room, output.stage, output.figures)
+    if output.stage == "assessment":
+        room["presure_warnings"] = "\n".join(output.warnings)
     if output.points is None:
         return None
     rooms.remove_objects([o for o in rooms.parts(room, "presure_stage") if o["presure_stage"] == output.stage])
@@ -87,6 +90,11 @@ def store_figures(room, stage, values):
             group[key] = value
         except TypeError:  # e.g. a list mixing numbers and text: not a custom property
             group[key] = str(value)
+
+
+def stored_warnings(room) -> list[str]:
+    """The warnings of the room's last assessment (none before one)."""
+    return [line for line in room.get("presure_warnings", "").split("\n") if line]
 
 
 def stored_figures(room, stage):

@@ -363,15 +363,23 @@ class Pipeline:
             model, noise_percent, clutter, asbuilt))
         return self.assessment
 
+    def review(self) -> list[dict]:
+        """Every warning of the run, the stages run first: the scans' and the registration's, then the
+        model's, its doors and windows' and the evidence's (confidence, weighed once)."""
+        if self.confidence is None:
+            self.assess()
+            labels = self.labels()
+            self.warnings += sanity.check_model(self.modelling.model, self.points, labels) + self.openings.warnings()
+            stations = np.array(self.origins)[self.station_of_point]
+            self.confidence = self._timed("confidence", 0.97, "Weighing the evidence", lambda: assess_confidence(
+                self.modelling.model, self.points, labels, stations, self._ranges(), self.params.range_noise))
+            self.warnings += self.confidence.warnings
+        return self.warnings
+
     def run_all(self) -> PipelineResult:
         start = time.perf_counter()
-        self.assess()
+        self.review()
         labels = self.labels()
-        self.warnings += sanity.check_model(self.modelling.model, self.points, labels) + self.openings.warnings()
-        stations = np.array(self.origins)[self.station_of_point]
-        self.confidence = self._timed("confidence", 0.97, "Weighing the evidence", lambda: assess_confidence(
-            self.modelling.model, self.points, labels, stations, self._ranges(), self.params.range_noise))
-        self.warnings += self.confidence.warnings
         self.progress(1.0, "Done")
         self.timings["total"] = time.perf_counter() - start
         from .report import build_report

@@ -71,6 +71,7 @@ class StageOutput:
     source: np.ndarray = None  # (M,) 0 = scan A, 1 = scan B
     labels: np.ndarray = None  # (M,) core labels, or UNLABELLED
     model: object = None  # RoomModel (modelling stage)
+    warnings: tuple = ()  # the run's warning messages, with the assessment (Pipeline.review)
 
 
 def run_stages(scans, params, stages, room_name=""):
@@ -114,7 +115,8 @@ def _fingerprint(scan):
 
 def _run(pipe, stage):
     if stage == "assessment":
-        return StageOutput(stage, stage_figures(stage, pipe.assess()))
+        figures = stage_figures(stage, pipe.assess())
+        return StageOutput(stage, figures, warnings=tuple(w["message"] for w in pipe.review()))
     method = {"noise": pipe.remove_noise, "registration": pipe.register, "surfacing": pipe.remove_clutter,
               "modelling": pipe.model_room}[stage]
     result = method()

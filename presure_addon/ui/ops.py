@@ -217,6 +217,8 @@ class _StageOperator(_JobOperator):
         room = bpy.data.objects[self._room_name]
         for output in outputs:
             stages.add_stage(room, output)
+            for message in output.warnings:  # what may be wrong, each in the Info log as the CLI prints it
+                self.report({"WARNING"}, message)
         return " | ".join(figures.summary(output.stage, output.figures) for output in outputs)
 
 

@@ -2,6 +2,7 @@
 
 Panels only lay out; each draw body is a plain function of (layout, context).
 """
+import textwrap
 import traceback
 
 import bpy
@@ -10,6 +11,8 @@ from ..blender import compat, figures, measure, points, scene_model, stages
 from ..blender import room as rooms
 from . import edit_ops, ops
 from .props import active_room
+
+WARNING_WIDTH = 48  # characters a line of a warning in the sidebar's default width
 
 
 def draw_main(layout, context):
@@ -91,6 +94,11 @@ def draw_model(layout, context):
 
 def draw_assessment(layout, context):
     draw_stage(layout, context, "assessment", ops.PRESURE_OT_assess, ("use_asbuilt",))
+    room = active_room(context)
+    for message in stages.stored_warnings(room) if room is not None else ():
+        column = layout.column(align=True)
+        for k, line in enumerate(textwrap.wrap(message, WARNING_WIDTH)):
+            column.label(text=line, icon="ERROR" if k == 0 else "BLANK1")
     settings = context.scene.presure
     column = layout.column(align=True)
     column.active = settings.use_asbuilt
