@@ -169,6 +169,13 @@ def test_a_scan_with_no_ceiling_is_a_warning_with_no_height(tmp_path):
     assert "IFCWALL(" in ifc and "IFCCOVERING(" not in ifc
     assert "height unknown (no ceiling seen" in (tmp_path / "out" / "room5.plan.svg").read_text()
     assert "unknown: no ceiling seen" in (tmp_path / "out" / "room5.report.html").read_text()
+    # What it does report, the outline, is as well supported as with the ceiling: the room's confidence is
+    # the same room's, scanned whole, within what the slightly other labels move it.
+    whole = convert(*(SAMPLES / name for name in truth["scans"]), "-o", tmp_path / "whole", "--name", "room5",
+                    "--formats", "json", "-q")
+    assert whole.returncode == 0, whole.stderr
+    with_ceiling = json.loads((tmp_path / "whole" / "room5.report.json").read_text())["room"]["confidence"]
+    assert room["confidence"] == pytest.approx(with_ceiling, abs=0.03) and with_ceiling > 0.5
 
 
 def test_the_walls_top_is_their_highest_supported_return_not_a_lone_spike():

@@ -17,7 +17,8 @@ lie nearer this wall than any other, away from its corners, the floor and the ce
 The room's confidence is its walls' confidences averaged by length, times the ceiling term: 1 when
 the ceiling was seen over at least the share of the footprint below which sanity warns
 (sanity.ceiling_cover, MIN_CEILING_COVER), in proportion below it, since then the height rests on
-few points.
+few points. A room whose ceiling was not seen at all reports no height (sanity warns no_ceiling), so
+its confidence is its walls' alone: what it does report, the outline, is as well supported as ever.
 
 Warned: `footprint_inferred`, a run of the perimeter no beam showed longer than INFERRED_M or
 INFERRED_SHARE of the perimeter (whichever is shorter); `free_space_leaves_room`, floor seen beyond
@@ -124,10 +125,11 @@ def _gaps(shown, length) -> list[tuple[float, float]]:
     return [(float(r), float(min(s, length))) for r, s in zip(reached, starts) if s > r and r < length]
 
 
-def room_confidence(evidence: list[WallEvidence], ceiling_cover: float) -> float:
+def room_confidence(evidence: list[WallEvidence], ceiling_cover: float | None) -> float:
+    """The walls' confidence averaged by length, times the ceiling term (None: no ceiling seen, no height)."""
     lengths = np.array([e.length for e in evidence])
     walls = float(lengths @ np.array([e.confidence for e in evidence]) / lengths.sum())
-    return walls * min(1.0, ceiling_cover / MIN_CEILING_COVER)
+    return walls if ceiling_cover is None else walls * min(1.0, ceiling_cover / MIN_CEILING_COVER)
 
 
 def unseen_stretches(model: RoomModel, evidence: list[WallEvidence], reach=0.01) -> list[list[tuple[int, float]]]:
@@ -204,4 +206,5 @@ def assess_confidence(model: RoomModel, points, labels, stations, ranges, range_
         warnings.append(warning("free_space_leaves_room", f"floor was seen beyond the footprint over "
                                 f"{100 * beyond:.0f} % of the room's area: the cloud may hold several rooms or a "
                                 "corridor network; the model is the room around the scanner"))
-    return ConfidenceResult(evidence, room_confidence(evidence, cover), cover, beyond, warnings)
+    return ConfidenceResult(evidence, room_confidence(evidence, cover if model.ceiling_seen else None), cover,
+                            beyond, warnings)
