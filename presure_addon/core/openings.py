@@ -148,23 +148,28 @@ class _Station:
         x = np.clip(signed / self.radius, -1.0, 1.0)
         return 1 - (np.arccos(x) - x * np.sqrt(1 - x ** 2)) / np.pi  # a disc cut by a chord x radii from its centre
 
-    def kinds(self, inward, offset) -> np.ndarray:
-        """Each return's place against the wall plane inward . xy = offset: 0 beyond it, 1 before it, 2 on it;
-        one more entry, -1, for a neighbour the tree did not find (its index is the number of returns)."""
-        depth = self.points[:, :2] @ inward - offset  # positive in front of the wall
-        on_wall = ON_WALL * self.sigma
+    def kinds(self, indices, plane) -> np.ndarray:
+        """The place of the returns `indices` against the wall plane (inward, offset), inward . xy = offset:
+        0 beyond it, 1 before it, 2 on it, -1 for an index the tree returned for no neighbour (the number of
+        returns). Only the neighbours looked at are placed, so a wall costs its samples, not the scan."""
+        inward, offset = plane
+        found = indices < len(self.points)
+        picked = indices[found]
+        depth = self.points[picked, :2] @ inward - offset  # positive in front of the wall
+        on_wall = ON_WALL * self.sigma[picked]
         # A mixed pixel (a beam straddling two surfaces) lies between them: on a wall seen at a grazing angle,
         # up to one beam spacing of range beyond it. Through an opening a beam returns from well beyond.
-        beyond = np.maximum(np.maximum(BEYOND, on_wall), self.ranges * self.step)
-        kind = np.where(depth < -beyond, 0, np.where(depth > on_wall, 1, 2))
-        return np.append(kind, -1)
+        beyond = np.maximum(np.maximum(BEYOND, on_wall), self.ranges[picked] * self.step)
+        kind = np.full(indices.shape, -1, np.int8)
+        kind[found] = np.where(depth < -beyond, 0, np.where(depth > on_wall, 1, 2))
+        return kind
 
-    def shares(self, targets, kind):
-        """(open, hidden, covered) of each target on a wall whose returns are `kind` (from kinds())."""
+    def shares(self, targets, plane):
+        """(open, hidden, covered) of each target on the wall plane (inward, offset)."""
         d = targets - self.origin
         directions = d / np.linalg.norm(d, axis=1)[:, None]
         _, near = self.tree.query(directions, k=NEIGHBOURS, distance_upper_bound=self.radius)
-        kinds = kind[near]
+        kinds = self.kinds(near, plane)
         through, before, on = ((kinds == c).sum(axis=1).astype(float) for c in range(3))
         share = self.field_share(directions)
         expected = share * self.density * np.pi * self.radius ** 2 / np.sqrt(np.maximum(1 - directions[:, 2] ** 2, 0.05))
@@ -181,12 +186,12 @@ def _wall_openings(model: RoomModel, k: int, stations) -> tuple[list[Opening], l
     along = (q - p) / length
     inward = np.array([-along[1], along[0]])
     height = model.wall_height(k)
-    kinds = [station.kinds(inward, float(inward @ p)) for station in stations]
+    plane = (inward, float(inward @ p))
 
     def judged(u, z):
         uu, zz = np.meshgrid(u, z, indexing="ij")
         targets = np.column_stack([p + uu.ravel()[:, None] * along, model.floor_z + zz.ravel()])
-        open_share, hidden = _shares(targets, stations, kinds)
+        open_share, hidden = _shares(targets, stations, plane)
         hidden |= _beam_spacing(stations, targets, along) > MIN_SIZE  # too coarse to tell an opening there
         return open_share.reshape(uu.shape), hidden.reshape(uu.shape)
 
@@ -306,11 +311,11 @@ def _merged(spans: list[_Span]) -> list[_Span]:
     return merged
 
 
-def _shares(targets, stations, kinds):
+def _shares(targets, stations, plane):
     """(open share, hidden) per target over all stations: the stations' beams pooled."""
     open_share, hidden_share, covered = np.zeros(len(targets)), np.zeros(len(targets)), np.zeros(len(targets))
-    for station, kind in zip(stations, kinds):
-        o, h, c = station.shares(targets, kind)
+    for station in stations:
+        o, h, c = station.shares(targets, plane)
         open_share += np.where(c, o, 0.0)
         hidden_share += np.where(c, h, 0.0)
         covered += c
