@@ -411,7 +411,8 @@ def test_report_html_figures_are_report_json_s(room):
     values = {row[0]: row[1] for row in cells if len(row) >= 2}
     r = report["room"]
     assert values["volume"] == str(r["volume"]) and values["floor area, less the columns"] == str(r["floor_area"])
-    assert [values[f"wall {k + 1} length" + ("" if w["observed"] else " (open side, not scanned)")]
+    # walls numbered as report.json indexes them, as the warnings and the Blender objects name them
+    assert [values[f"wall {k} length" + ("" if w["observed"] else " (open side, not scanned)")]
             for k, w in enumerate(r["walls"])] == [str(w["length"]) for w in r["walls"]]
     # the embedded plan prints what the standalone plan (from the pipeline's own model) prints
     embedded = root.find(f".//{SVG}text[@class='dimensions']").text

@@ -36,7 +36,8 @@ MOMENTS = {
     # the converter's own (.R.partial.glb) appears only once the exporter is done.
     "while the glb is written": lambda pid, out: "..R.partial.partial.glb" in os.listdir(out),
 }
-TRIES = 5  # a moment lasts milliseconds: on a loaded machine the poll may miss it, so the run is repeated
+TRIES = 20  # a moment lasts milliseconds: on a loaded machine the poll may miss it, so the run is repeated
+#            (a run that reaches the moment ends the loop: usually the first or second)
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])

@@ -7,6 +7,7 @@ import pytest
 
 from conftest import scans_of
 from presure_addon.core.model import NOISE, RoomModel
+from presure_addon.core.openings import _Station
 from presure_addon.core.pipeline import Pipeline
 from presure_addon.core.simulate.openings import OPENING_ROOMS, edge_spacing
 from presure_addon.core.simulate.rooms import get_room
@@ -103,9 +104,14 @@ def test_stretches_too_coarse_to_tell_are_named_not_guessed():
     far = [t for t in sim.truth.openings if t.kind == "window" and edge_spacing(sim.truth, t, RIGS["thesis"])["start"] > 0.3]
     assert len(far) == 3
     assert not [f for f in result.model.openings if any(np.linalg.norm(f.start - t.start) < 1.0 for t in far)]
+    # the found wall on the true window wall's line (the found footprint may number its walls otherwise)
+    (window_wall,) = {t.wall for t in far}
+    a, b = sim.truth.footprint[list(sim.truth.walls[window_wall].corners)]
+    found = result.model
+    k = min(range(len(found.walls)), key=lambda k: sum(np.linalg.norm(found.footprint[list(found.walls[k].corners)]
+                                                                        - end, axis=1).min() for end in (a, b)))
     coarse = [w for w in result.report["warnings"] if w["code"] == "openings_unresolved"]
-    assert coarse and all(t.wall == 0 for t in far)
-    assert any(w["message"].startswith("wall 0 from") for w in coarse)
+    assert any(w["message"].startswith(f"wall {k} from") for w in coarse)
 
 
 def test_glass_doors_and_doors_behind_furniture():
@@ -134,3 +140,15 @@ def test_openings_round_trip_through_the_report():
         assert entry["kind"] in ("door", "window") and 0 <= entry["wall"] < len(room["walls"])
     back = RoomModel.from_dict(room)
     assert [o.kind for o in back.openings] == [o["kind"] for o in room["openings"]]
+
+
+@pytest.mark.parametrize("pan_deg, beam_deg", [(1.286, 1.0), (1.0, 0.25), (0.2, 1.0), (0.5, 0.5)])
+def test_a_stations_two_grid_steps_are_measured_from_its_beams(pan_deg, beam_deg):
+    # A hand-built grid of beams: fans every pan_deg of bearing, beams every beam_deg of elevation within
+    # 60 degrees of the horizon, returns 3 m away; the steps it measures are the grid's.
+    bearing, elevation = np.meshgrid(np.radians(np.arange(-90, 90, pan_deg)), np.radians(np.arange(-60, 60, beam_deg)))
+    directions = np.column_stack([(np.cos(elevation) * np.cos(bearing)).ravel(),
+                                  (np.cos(elevation) * np.sin(bearing)).ravel(), np.sin(elevation).ravel()])
+    station = _Station(3.0 * directions, np.zeros(3), (0.01, 0.003))
+    assert np.degrees(station.pan_step) == pytest.approx(pan_deg, rel=0.01)
+    assert np.degrees(station.beam_step) == pytest.approx(beam_deg, rel=0.01)

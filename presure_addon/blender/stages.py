@@ -61,6 +61,8 @@ def add_stage(room, output):
     store_figures(room, output.stage, output.figures)
     if output.stage == "assessment":
         room["presure_warnings"] = "\n".join(output.warnings)
+    elif output.stage == "modelling":  # a new model: the last assessment's warnings were of the old one
+        room.pop("presure_warnings", None)
     if output.points is None:
         return None
     rooms.remove_objects([o for o in rooms.parts(room, "presure_stage") if o["presure_stage"] == output.stage])

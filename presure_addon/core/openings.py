@@ -54,6 +54,7 @@ DOOR_WIDTH = 1.2  # m, ... if no wider than a single door
 FIELD_GAP = np.radians(10.0)  # a gap in the bearings this wide is the edge of the scan's field
 EDGE_SEEN = 2  # samples of seen wall beyond an edge that show it was seen ...
 EDGE_LINES = 0.25  # ... on this share of the lines across it at least
+STEP_NEIGHBOURS = 16  # neighbours searched for a grid's two steps (fans up to 8 times finer than their spacing)
 NEIGHBOURS = 16  # at most this many beams within RADIUS spacings, up to 60 degrees from the horizon
 ON_WALL = 3.0  # range sigmas: a return this close to the wall's plane is the wall (skirting, blinds)
 BEYOND = 0.15  # m, and at least ON_WALL sigmas and a beam spacing of range: a return this far past the plane
@@ -118,14 +119,16 @@ class _Station:
         counts = tree.query_ball_point(level, self.radius, return_length=True)
         self.density = float(np.median(counts * np.sqrt(1 - level[:, 2] ** 2))) / (np.pi * self.radius ** 2)
         # The grid's two steps near the horizon: between the fans in bearing (a servo or turret step) and between
-        # the beams of a fan in elevation, each the median of the neighbour offsets that run that way.
-        _, nearest = tree.query(level, k=5)
+        # the beams of a fan in elevation: per beam the nearest neighbour that runs that way, the median of those.
+        # STEP_NEIGHBOURS reach the next fan even where a fan's beams lie several times closer than the fans.
+        _, nearest = tree.query(level, k=STEP_NEIGHBOURS + 1)
         bearing, elevation = np.arctan2(self.directions[:, 1], self.directions[:, 0]), np.arcsin(self.directions[:, 2])
-        turn = (bearing[nearest[:, 1:]] - bearing[nearest[:, :1]] + np.pi) % (2 * np.pi) - np.pi
-        rise = elevation[nearest[:, 1:]] - elevation[nearest[:, :1]]
-        sideways = np.abs(turn) * np.cos(elevation[nearest[:, :1]]) > np.abs(rise)
-        self.pan_step = float(np.median(np.abs(turn[sideways]))) if sideways.any() else self.step
-        self.beam_step = float(np.median(np.abs(rise[~sideways]))) if (~sideways).any() else self.step
+        found = np.minimum(nearest, len(self.directions) - 1)
+        turn = np.abs((bearing[found[:, 1:]] - bearing[found[:, :1]] + np.pi) % (2 * np.pi) - np.pi)
+        rise = np.abs(elevation[found[:, 1:]] - elevation[found[:, :1]])
+        sideways = turn * np.cos(elevation[found[:, :1]]) > rise
+        self.pan_step = _median_nearest(np.where(sideways, turn, np.inf), self.step)
+        self.beam_step = _median_nearest(np.where(sideways, np.inf, rise), self.step)
         # The scan's field in azimuth: an arc (a panned fan sweeps a half turn; a modern scanner the whole turn),
         # found as the complement of the widest gap between the bearings of its beams within 45 degrees of
         # the horizon (near the poles the platform's tilt smears the bearings).
@@ -179,6 +182,13 @@ class _Station:
             return (through + missing) / expected, before / expected, share >= 0.5
 
 
+def _median_nearest(offsets, fallback) -> float:
+    """The median over beams of each one's smallest offset (rows of `offsets`, inf where not that way)."""
+    nearest = offsets.min(axis=1)
+    nearest = nearest[np.isfinite(nearest) & (nearest > 0)]
+    return float(np.median(nearest)) if len(nearest) else fallback
+
+
 def _wall_openings(model: RoomModel, k: int, stations) -> tuple[list[Opening], list[tuple[float, float]]]:
     i, j = model.walls[k].corners
     p, q = model.footprint[i], model.footprint[j]
@@ -227,6 +237,8 @@ def _wall_openings(model: RoomModel, k: int, stations) -> tuple[list[Opening], l
         refined &= (open_share > level) & ~hidden
         refined |= (regions == index) & ~opening & bridged  # the bridged gaps stay inside
         mask, seen = refined[around], ~hidden[around]
+        if not mask.any():
+            continue
         start, end, start_seen, end_seen = _median_extent(mask, seen, around[0].start)
         sill, head, sill_seen, head_seen = _median_extent(mask.T, seen.T, around[1].start)
         if end - start < MIN_SIZE or head - sill < MIN_SIZE or too_coarse([start - COARSE, end + COARSE]).any():
@@ -252,6 +264,7 @@ def _wall_openings(model: RoomModel, k: int, stations) -> tuple[list[Opening], l
                  "sill": (mid, model.floor_z + span.sill, None), "head": (mid, model.floor_z + span.head, None)}
         spacing = {edge: float(_beam_spacing(stations, np.array([[*(p + u * along), z]]), direction)[0])
                    for edge, (u, z, direction) in edges.items() if not (edge == "sill" and span.door)}
+        spacing = {edge: m for edge, m in spacing.items() if np.isfinite(m)}  # an edge no station's field holds
         found.append(Opening("door" if span.door else "window", k, p + span.start * along, p + span.end * along,
                              span.sill, span.head, spacing, tuple(e for e in edges if e in span.unseen)))
     coarse_u = u[coarse // 2::coarse]

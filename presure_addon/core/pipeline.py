@@ -367,7 +367,8 @@ class Pipeline:
         """Every warning of the run, the stages run first: the scans' and the registration's, then the
         model's, its doors and windows' and the evidence's (confidence, weighed once)."""
         if self.confidence is None:
-            self.assess()
+            if self.assessment is None:
+                self.assess()
             labels = self.labels()
             self.warnings += sanity.check_model(self.modelling.model, self.points, labels) + self.openings.warnings()
             stations = np.array(self.origins)[self.station_of_point]

@@ -64,7 +64,7 @@ def _room(room: dict) -> str:
             ("ceiling levels", len(room["ceilings"]), ""), ("columns", len(room["columns"]), "")]
     if room["height"] is None:
         rows.append(("walls drawn to (the highest wall point seen)", room["wall_top_seen"], "m"))
-    rows += [(f"wall {k + 1} length" + ("" if w["observed"] else " (open side, not scanned)"), w["length"], "m")
+    rows += [(f"wall {k} length" + ("" if w["observed"] else " (open side, not scanned)"), w["length"], "m")
              for k, w in enumerate(room["walls"])]
     if "confidence" in room:
         rows.append(("confidence: how far the scan supports the room (0 to 1)", room["confidence"], ""))
@@ -79,15 +79,14 @@ def _warnings(report) -> str:
     if not warnings:
         return ""
     items = "".join(f"<li>{escape(w['message'])}</li>" for w in warnings)
-    return ("<h2>Warnings</h2><p>What the scan leaves in doubt (walls are counted from 0 here, as in "
-            f"the report's data):</p><ul>{items}</ul>")
+    return f"<h2>Warnings</h2><p>What the scan leaves in doubt:</p><ul>{items}</ul>"
 
 
 def _walls(room: dict) -> str:
     walls = room["walls"]
     if not walls or "confidence" not in walls[0]:
         return ""
-    rows = [(f"wall {k + 1}", w["length"], w["seen"], w["confidence"]) for k, w in enumerate(walls)]
+    rows = [(f"wall {k}", w["length"], w["seen"], w["confidence"]) for k, w in enumerate(walls)]
     return ("<h2>Walls</h2><p>Seen: the share of a wall's length the scan showed. Confidence: that share, "
             "times how closely its points fit it and how many there are (0 to 1).</p>"
             + _table(rows, ("wall", "length (m)", "seen", "confidence")))
@@ -97,7 +96,7 @@ def _openings(room: dict) -> str:
     openings = room.get("openings", [])
     if not openings:
         return "<h2>Doors and windows</h2><p>None found in the walls the scan saw.</p>"
-    rows = [(o["kind"], f"wall {o['wall'] + 1}", round(opening_width(o), 4), o["sill"], o["head"]) for o in openings]
+    rows = [(o["kind"], f"wall {o['wall']}", round(opening_width(o), 4), o["sill"], o["head"]) for o in openings]
     return ("<h2>Doors and windows</h2><p>Found where the scanner's beams went through a wall or came back from "
             "nothing (glass); sill and head are heights above the floor.</p>"
             + _table(rows, ("kind", "in", "width (m)", "sill (m)", "head (m)")))
