@@ -117,8 +117,8 @@ def test_doors_and_windows_are_found_from_every_station(from_three_stations):
         ends += sorted([np.linalg.norm(fa - a), np.linalg.norm(fb - a)])[:1] + \
             sorted([np.linalg.norm(fa - b), np.linalg.norm(fb - b)])[:1]
         heights += [abs(fsill - sill)] + [abs(fhead - head)]
-    # Room 5 from its one station (docs/benchmarks.md): ends median 3.3 cm, worst 21.8 cm (a
-    # window end in the seam between the halves); sill and head worst 5 cm. From three stations
+    # Room 5 from its one station, as two halves (docs/benchmarks.md, bench_openings.py 3 4): ends median
+    # 2.5 cm, worst 5.4 cm, each within one beam spacing. From three stations
     # every window end is seen square from one of them: measured median 0.2 cm, worst 7.7 cm (the
     # door's ends); sill and head worst 10 cm, the door's head, where the report gives 6.4 cm between beams.
     assert np.median(ends) <= 0.02 and max(ends) <= 0.08
