@@ -49,7 +49,7 @@ def dimensions(room, depsgraph):
 def opening_of(room, obj):
     """The door or window `obj` as it stands: its ends at their fractions of its wall as the wall's
     corners are now (room space), its sill and head above the floor."""
-    wall = next(w for w in rooms.parts(room, "presure_wall") if w["presure_wall"] == obj["wall"])
+    wall = rooms.wall_object(room, obj["wall"])
     # Corners are untransformed children of the room: their location is room space, evaluated or not.
     ends = {c["presure_corner"]: np.array(c.location[:2])
             for c in rooms.parts(room, "presure_corner") if c["presure_corner"] in tuple(wall["corners"])}

@@ -65,6 +65,11 @@ def parts(room, key):
     return [obj for obj in collection_of(room).objects if key in obj]
 
 
+def wall_object(room, index):
+    """The room's wall object whose ``presure_wall`` is `index`, or None."""
+    return next((w for w in parts(room, "presure_wall") if w["presure_wall"] == index), None)
+
+
 # On the room: False when the scan saw no ceiling. No ceiling surface is built, and the walls stand
 # to the level property "height", the highest wall point seen (their top, not the room's height).
 CEILING_SEEN_KEY = "presure_ceiling_seen"

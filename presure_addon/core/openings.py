@@ -122,11 +122,11 @@ class _Station:
         # the beams of a fan in elevation: per beam the nearest neighbour that runs that way, the median of those.
         # STEP_NEIGHBOURS reach the next fan even where a fan's beams lie several times closer than the fans.
         _, nearest = tree.query(level, k=STEP_NEIGHBOURS + 1)
-        bearing, elevation = np.arctan2(self.directions[:, 1], self.directions[:, 0]), np.arcsin(self.directions[:, 2])
-        found = np.minimum(nearest, len(self.directions) - 1)
-        turn = np.abs((bearing[found[:, 1:]] - bearing[found[:, :1]] + np.pi) % (2 * np.pi) - np.pi)
-        rise = np.abs(elevation[found[:, 1:]] - elevation[found[:, :1]])
-        sideways = turn * np.cos(elevation[found[:, :1]]) > rise
+        around = self.directions[np.minimum(nearest, len(self.directions) - 1)]  # (beams, neighbours + 1, 3)
+        bearing, elevation = np.arctan2(around[..., 1], around[..., 0]), np.arcsin(around[..., 2])
+        turn = np.abs((bearing[:, 1:] - bearing[:, :1] + np.pi) % (2 * np.pi) - np.pi)
+        rise = np.abs(elevation[:, 1:] - elevation[:, :1])
+        sideways = turn * np.cos(elevation[:, :1]) > rise
         self.pan_step = _median_nearest(np.where(sideways, turn, np.inf), self.step)
         self.beam_step = _median_nearest(np.where(sideways, np.inf, rise), self.step)
         # The scan's field in azimuth: an arc (a panned fan sweeps a half turn; a modern scanner the whole turn),

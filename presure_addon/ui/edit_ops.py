@@ -14,18 +14,11 @@ from ..blender import scene_model
 from ..blender import room as rooms
 from ..core import editing
 from ..core.model import WALL_THICKNESS
-from .ops import report_failure
+from .ops import RoomOperator, report_failure
 from .props import active_room
 
 
-class _EditOperator:
-    bl_options = {"REGISTER", "UNDO"}
-
-    @classmethod
-    def poll(cls, context):
-        room = active_room(context)
-        return room is not None and bool(rooms.parts(room, "presure_corner"))
-
+class _EditOperator(RoomOperator):
     def execute(self, context):
         room = active_room(context)
         try:
@@ -73,8 +66,7 @@ class PRESURE_OT_set_wall_length(_EditOperator, bpy.types.Operator):
     length: FloatProperty(name="Length", default=1.0, min=0.01, subtype="DISTANCE", unit="LENGTH")
 
     def invoke(self, context, event):
-        wall = next((w for w in rooms.parts(active_room(context), "presure_wall")
-                     if w["presure_wall"] == self.wall), None)
+        wall = rooms.wall_object(active_room(context), self.wall)
         if wall is not None:
             self.length = float(wall.get("length", self.length))
         return context.window_manager.invoke_props_dialog(self)
@@ -102,7 +94,7 @@ class PRESURE_OT_set_wall_thickness(bpy.types.Operator):
 
     def execute(self, context):
         room = active_room(context)
-        wall = next((w for w in rooms.parts(room, "presure_wall") if w["presure_wall"] == self.wall), None)
+        wall = rooms.wall_object(room, self.wall)
         if wall is None:
             self.report({"ERROR"}, f"{room.name}: wall {self.wall} does not exist")
             return {"CANCELLED"}

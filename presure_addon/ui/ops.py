@@ -258,7 +258,8 @@ class PRESURE_OT_run_all(_StageOperator, bpy.types.Operator):
     bl_idname, bl_label, runs = "presure.run_all", "Run All", figures.STAGES
 
 
-class _RoomOperator:
+class RoomOperator:
+    """An undoable operator on the active room's model: there is one when the room has corners."""
     bl_options = {"REGISTER", "UNDO"}
 
     @classmethod
@@ -267,7 +268,7 @@ class _RoomOperator:
         return room is not None and bool(rooms.parts(room, "presure_corner"))
 
 
-class PRESURE_OT_toggle_dimensions(_RoomOperator, bpy.types.Operator):
+class PRESURE_OT_toggle_dimensions(RoomOperator, bpy.types.Operator):
     """Show or hide the wall lengths and the room height in the viewport"""
 
     bl_idname, bl_label = "presure.toggle_dimensions", "Dimensions"
@@ -281,7 +282,7 @@ class PRESURE_OT_toggle_dimensions(_RoomOperator, bpy.types.Operator):
         return {"FINISHED"}
 
 
-class PRESURE_OT_toggle_ceilings(_RoomOperator, bpy.types.Operator):
+class PRESURE_OT_toggle_ceilings(RoomOperator, bpy.types.Operator):
     """Hide or show the ceilings for a cutaway view into the room"""
 
     bl_idname, bl_label = "presure.toggle_ceilings", "Cutaway"
