@@ -285,7 +285,7 @@ def real_table(trials=3):
                 count += 1
                 close += max(abs(length - reference[0]), abs(width - reference[1])) <= 0.03
             print(f"| {name} | {label} | {length:.3f} | {width:.3f} | {model.height:.3f} | {len(model.footprint)} | "
-                  f"{pipeline.surfacing.figures['walls_found_in']} |", flush=True)
+                  f"{pipeline.surfacing.figures['radius_m']} |", flush=True)
         summary.append(f"{name}: {close} of {count} perturbed trials within 3 cm of the unperturbed length and width")
     print()
     print("\n".join(summary))

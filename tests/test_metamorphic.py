@@ -56,8 +56,11 @@ def test_fewer_points_give_the_same_trapezium_room(perturbation):
     _check("room5", perturbation)
 
 
-@pytest.mark.parametrize("perturbation", ["5 % dropped", "half density"])
-@pytest.mark.xfail(strict=True, reason="the bearing-by-bearing footprint of the 18 m lab loses its far wall "
-                                       "(issue 10, item 1: the global footprint is not in yet)")
+@pytest.mark.parametrize("perturbation", [
+    "5 % dropped",
+    pytest.param("half density", marks=pytest.mark.xfail(
+        strict=True, reason="at half density the lab's two 5 m end walls leave fewer than 12 returns above the "
+                            "furniture in the fitting sample: no line to close the footprint with")),
+])
 def test_fewer_points_give_the_same_long_lab(perturbation):
     _check("room3", perturbation)

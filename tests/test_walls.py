@@ -61,27 +61,3 @@ def test_a_wall_whose_face_leans_keeps_its_angle():
     squared = square_walls([*lines[:1], leaning, *lines[2:]], [0, 1, 2, 3])
     assert abs(angle_between(squared[1], squared[0]) - 1.4) < 0.1
     assert max(angle_between(squared[i], squared[0]) for i in (2, 3)) < 1e-6  # the others are squared
-
-
-def test_a_wall_is_hidden_up_to_a_corner_only_where_beams_stopped_short_of_it():
-    # The wall y = 3 seen from x = -2 to 0; a corner proposed at (4, 3), beyond every return. Its
-    # extrapolated stretch lies at bearings from 90 degrees (0, 3) down to 36.9 degrees (4, 3).
-    from presure_addon.core.modelling import hidden_from_station
-
-    rng = np.random.default_rng(4)
-    wall = line_through(wall_points((-2.0, 3.0), (0.0, 3.0), rng))
-    corner = np.array([4.0, 3.0])
-    bearings = np.radians(np.linspace(40.0, 88.0, 50))
-    rays = np.column_stack([np.cos(bearings), np.sin(bearings)])
-    # A desk panel 0.3 m from the scanner stopped every beam there: the wall could not be seen.
-    assert hidden_from_station(wall, corner, 0.3 * rays)
-    # Beams that came back from 5 m beyond it (a wall farther out) went through where it would stand.
-    beyond = rays * (5.0 / rays[:, 1])[:, None]
-    assert not hidden_from_station(wall, corner, beyond)
-    # Two beams in 48 through a window (4 %) are allowed; 20 in 70 are not.
-    assert hidden_from_station(wall, corner, np.vstack([0.3 * rays[4:], beyond[:2]]))
-    assert not hidden_from_station(wall, corner, np.vstack([0.3 * rays, beyond[:20]]))
-    # No beam at those bearings (beyond a partial scan's extent): no evidence that it was hidden.
-    assert not hidden_from_station(wall, corner, np.array([[-1.0, -1.0], [1.0, -2.0]]))
-    # A corner within the seen stretch needs no evidence.
-    assert hidden_from_station(wall, np.array([-1.0, 3.0]), np.zeros((0, 2)))

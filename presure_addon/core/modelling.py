@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NamedTuple
 
 import numpy as np
 
@@ -12,8 +11,8 @@ from .columns import detect_columns
 from .errors import PipelineError
 from .model import Ceiling, RoomModel, Wall
 from .normals import plan_normals
-from .walls import (angular_coverage, detect_lines, footprint_from_lines, inlier_tolerance, lines_from_polygon,
-                    refine_walls)
+from .footprint import WallExtent, free_space_ends, global_footprint
+from .walls import angular_coverage, detect_lines, inlier_tolerance, lines_from_polygon, refine_walls
 
 VERTICAL_NZ = 0.3  # |n_z| below this: a vertical surface
 HORIZONTAL_NZ = 0.9
@@ -42,33 +41,22 @@ class WallBand:
         return (z > bottom) & (z < top)
 
 
-# Above most furniture and under any soffit; and between the door heads and the main
-# ceiling, where lintels close wide openings whose rooms beyond show their walls lower
-# down. Each band that closes a footprint offers it; the ceiling seen over it decides.
-WALL_BANDS = (WallBand("above furniture", 1.25, 0.10), WallBand("above doors", 2.0, 0.08, under_highest=True))
-CLEARLY_WORSE = 0.2  # the first band's footprint gives way when its ceiling evidence is a fifth below the best
-# Walls are refitted over their whole height above furniture: radiators, cabinets and
+# Walls are found and refitted over their whole height above furniture: radiators, cabinets and
 # skirting boards in front of a wall would pull its line into the room.
-WALL_REFIT = WallBand("refit", 1.25, 0.05, under_highest=True)
+WALL_REFIT = WallBand("above furniture", 1.25, 0.05, under_highest=True)
+# Beams that end above the door heads crossed only the room's own space (but for a window's upper part).
+DOOR_HEAD = 2.1
+STEEPEST = 60.0  # degrees of elevation from the station
+WALL_LOW = 1.8  # a line with returns this low (below the door heads) is a wall or a partition: no ceiling beam, soffit or lamp
 
 
-class _Candidate(NamedTuple):
-    """A footprint one wall band closed, and the ceiling evidence over it."""
-    evidence: int
-    band: str
-    lines: list
-    corners: np.ndarray
-    edge_lines: list
+def model_room(points, normals, floor_z, envelope: RoomModel | None = None, stations=None) -> ModellingResult:
+    """Room model from levelled points and their normals; `stations`: None (every point seen from
+    the origin) or (N, 3) the station that saw each point.
 
-
-def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
-               wall_bands=WALL_BANDS) -> ModellingResult:
-    """Room model from levelled points (scanner at the origin) and their normals.
-
-    Walls are found in each of `wall_bands`; the first band's closed footprint is the room
-    unless another band's is clearly better covered by the ceiling seen over it.
-    With an `envelope` (the surfacing stage's detection), its walls are refitted
-    to these points instead of being found again.
+    The footprint is one global labelling of the wall lines' arrangement by the free space the
+    beams crossed (footprint.py). With an `envelope` (the surfacing stage's detection), its
+    walls are refitted to these points instead of being found again.
     """
     pts, nrm = np.asarray(points, float), np.asarray(normals, float)
     xy, z = pts[:, :2], pts[:, 2]
@@ -83,31 +71,17 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
         levels = [float(z[vertical].max() - floor_z)] if vertical.any() else []
     if not levels:
         raise PipelineError("no ceiling and no wall found: too few horizontal or vertical points above the scanner")
-    # A first guess of the levels sets the wall bands; they are found again inside the footprint.
+    # A first guess of the levels sets the wall band; they are found again inside the footprint.
+    fit = vertical & WALL_REFIT.mask(z, floor_z, levels)
     if envelope is not None:
         lines, edge_lines = lines_from_polygon(envelope.footprint, [w.observed for w in envelope.walls])
         corners = envelope.footprint.copy()
         partial = envelope.partial  # clutter removal leaves gaps in bearing; the scan's coverage is the envelope's
-        band_used = "the surfacing envelope"
     else:
-        far = np.linalg.norm(xy, axis=1) > 0.5
-        coverage = angular_coverage(xy[far])
-        partial = not coverage.full
-        found = []
-        for wall_band in wall_bands:
-            band = vertical & wall_band.mask(z, floor_z, levels)
-            lines = detect_lines(xy[band], facing[band])
-            corners, edge_lines = _footprint(lines, xy, coverage)
-            if corners is not None:
-                found.append(_Candidate(_ceiling_evidence(corners, xy[overhead]), wall_band.name, lines, corners,
-                                        edge_lines))
-        if not found:
-            raise PipelineError(f"no closed footprint: found {len(lines)} wall lines, too few around the scanner")
-        # The first band holds unless another's footprint is clearly better covered by ceiling.
-        best = max(c.evidence for c in found)
-        chosen = next(c for c in found if c.evidence >= best - CLEARLY_WORSE * abs(best))
-        band_used, lines, corners, edge_lines = chosen.band, chosen.lines, chosen.corners, chosen.edge_lines
-    fit = vertical & WALL_REFIT.mask(z, floor_z, levels)
+        station_xyz = np.zeros_like(pts) if stations is None else np.asarray(stations, float)
+        lines = detect_lines(xy[fit], facing[fit])
+        corners, edge_lines, partial = _global_footprint(lines, xy, z, vertical, facing, station_xyz, floor_z, levels,
+                                                           overhead if ceiling_seen else np.zeros(len(z), bool))
     corners, lines = refine_walls(corners, edge_lines, lines, xy[fit])
     corners, edge_lines = _simplified(corners, edge_lines, lines)
     if ceiling_seen:
@@ -127,24 +101,39 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None,
         "ceiling_levels": [round(h, 4) for h in levels] if ceiling_seen else [],
         "columns": len(model.columns),
         "coverage": "partial" if partial else "full",
-        "walls_found_in": band_used,
     }
     return ModellingResult(model, figures)
 
 
-def _footprint(lines, xy, coverage, attempts=6):
-    """Footprint from the lines; a stray line that breaks it (a corner far outside the scan, edges
-    that cross) is dropped, weakest first, and the footprint is found again."""
-    lines = list(lines)
-    for _ in range(attempts):
-        corners, edge_lines = footprint_from_lines(lines, coverage)
-        if corners is not None and _plausible(corners, edge_lines, lines, xy) and g2.is_simple(corners):
-            return corners, edge_lines
-        used = sorted({e for e in (edge_lines or []) if e >= 0}, key=lambda i: lines[i].support)
-        if not used:
-            break
-        lines.pop(used[0])
-    return None, None
+def _global_footprint(lines, xy, z, vertical, facing, station_xyz, floor_z, levels, overhead, far=0.5):
+    """(corners, edge lines, partial) from the lines and the free space crossed by the beams that
+    met the ceiling (with no ceiling seen, those that ended above the door heads); a scan that
+    did not look all round its station (a half scan) ends on the line through the station square
+    to the middle of its view."""
+    station_xy = station_xyz[:, :2]
+    reach = np.linalg.norm(xy - station_xy, axis=1) > far
+    coverage = angular_coverage(xy[reach] - station_xy[reach])
+    keep_out = None
+    if not coverage.full:
+        middle = coverage.start + np.mod(coverage.end - coverage.start, 2 * np.pi) / 2
+        ahead = np.array([np.cos(middle), np.sin(middle)])
+        keep_out = (ahead, float(ahead @ station_xy[0]))
+    # Beams out through a window's upper part end on what is outside, never on this room's ceiling.
+    high = np.flatnonzero(overhead | (z > floor_z + min(DOOR_HEAD, min(levels) - 0.25)))
+    # A face is told from beams that met it no steeper than STEEPEST: overhead, the ceiling's
+    # normals are ill-posed and some pass for vertical.
+    rel = np.column_stack([xy, z]) - station_xyz
+    face = vertical & (np.abs(rel[:, 2]) < np.tan(np.radians(STEEPEST)) * np.linalg.norm(rel[:, :2], axis=1))
+    extents = [WallExtent(line, np.column_stack([xy[face], z[face]]), facing[face], floor_z + np.asarray(levels),
+                          floor_z + WALL_LOW) for line in lines]
+    ends = free_space_ends(lines, extents, station_xyz[high], np.column_stack([xy[high], z[high]]))
+    corners, edge_lines = global_footprint(lines, station_xy[high], ends, keep_out)
+    if corners is None:
+        raise PipelineError(f"no closed footprint: found {len(lines)} wall lines, too few around the scanner")
+    # Walls are numbered counter-clockwise from the first corner past due west of the frame's
+    # station (the first half's, or the central one of registered clouds).
+    first = int(np.argmin(np.arctan2(corners[:, 1], corners[:, 0])))
+    return np.roll(corners, -first, axis=0), [int(e) for e in np.roll(edge_lines, -first)], not coverage.full
 
 
 def _simplified(corners, edge_lines, lines, tol=0.02):
@@ -169,24 +158,6 @@ def _simplified(corners, edge_lines, lines, tol=0.02):
     return np.array(corners), edge_lines
 
 
-def _ceiling_evidence(corners, overhead, cell=0.25) -> int:
-    """Cells of the footprint where the ceiling was seen, less those where it was not.
-
-    A room's ceiling is seen all over it, up to its walls. A footprint that takes in
-    the room next door through an opening takes in the strip behind the lintel too,
-    which the scanner cannot see; one that stops short of a wall leaves seen ceiling out.
-    """
-    lo, hi = corners.min(axis=0), corners.max(axis=0)
-    gx, gy = np.meshgrid(np.arange(lo[0] + cell / 2, hi[0], cell), np.arange(lo[1] + cell / 2, hi[1], cell))
-    centres = np.column_stack([gx.ravel(), gy.ravel()])
-    inside = g2.point_in_polygon(centres, corners)
-    seen = np.zeros(len(centres), bool)
-    ij = np.floor((overhead - lo) / cell).astype(int)
-    ok = (ij >= 0).all(axis=1) & (ij[:, 0] < gx.shape[1]) & (ij[:, 1] < gx.shape[0])
-    seen[ij[ok, 1] * gx.shape[1] + ij[ok, 0]] = True
-    return int(np.count_nonzero(inside & seen)) - int(np.count_nonzero(inside & ~seen))
-
-
 def _wall_top_seen(corners, xy, z, vertical, floor_z, support=5, spread=0.05) -> float:
     """Height above the floor of the highest return on the footprint's walls with `support` more
     within `spread` below it: where a room whose ceiling was not seen has its walls drawn to (what
@@ -197,42 +168,6 @@ def _wall_top_seen(corners, xy, z, vertical, floor_z, support=5, spread=0.05) ->
         return float(heights[-1])
     supported = heights[support:] - heights[:-support] <= spread
     return float(heights[support:][supported][-1] if supported.any() else heights[-1])
-
-
-def _plausible(corners, edge_lines, lines, xy, margin=1.0) -> bool:
-    """Corners within the scanned extent, or hidden from the scanner: parallel walls intersected
-    far away are no room, but a corner that something near the station hides from floor to
-    ceiling (a desk's side panel beside the rig) lies beyond every return, where its walls meet."""
-    lo, hi = xy.min(axis=0) - margin, xy.max(axis=0) + margin
-    for k, corner in enumerate(corners):
-        if np.all((corner >= lo) & (corner <= hi)):
-            continue
-        walls = {edge_lines[k - 1], edge_lines[k]} - {-1}
-        if not walls or not all(hidden_from_station(lines[i], corner, xy) for i in walls):
-            return False
-    return True
-
-
-def hidden_from_station(line, corner, xy, most_through=0.05) -> bool:
-    """Whether the scanner could not have seen `line` from its seen points on to `corner`: beams
-    were cast at those bearings and (all but `most_through` of them) stopped short of the line.
-    Beams returned from beyond it went through where the extrapolated wall would stand."""
-    seen = line.points @ line.direction
-    along = float(corner @ line.direction)
-    if seen.min() <= along <= seen.max():
-        return True
-    last_seen = line.anchor + (seen.max() if along > seen.max() else seen.min()) * line.direction
-    start, stop = np.arctan2(last_seen[1], last_seen[0]), np.arctan2(corner[1], corner[0])
-    width = np.angle(np.exp(1j * (stop - start)))
-    turn = np.angle(np.exp(1j * (np.arctan2(xy[:, 1], xy[:, 0]) - start)))
-    reach = np.linalg.norm(xy, axis=1)
-    # Returns straight above or below the scanner have no bearing.
-    between = (turn * np.sign(width) >= 0) & (np.abs(turn) <= abs(width)) & (reach > 0)
-    facing = (xy[between] / reach[between, None]) @ line.normal
-    if not between.any() or np.any(facing <= 0):
-        return False
-    beyond = reach[between] > line.offset / facing + inlier_tolerance(xy[between])
-    return bool(np.mean(beyond) <= most_through)
 
 
 def _walls(corners, edge_lines, xy, tol=0.04) -> list[Wall]:

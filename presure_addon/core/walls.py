@@ -1,14 +1,11 @@
-"""Walls and the footprint (thesis 5.4 with relationship modelling).
+"""Wall lines (thesis 5.4 with relationship modelling).
 
 Wall candidates are vertical lines in plan found by histograms: of normal
-directions, then of offsets along each direction. The footprint is what the
-station sees as outermost: around the scanner, each bearing takes the
-farthest well-supported line, since clutter stands in front of walls. A line
-broken by a door, a window, a column or furniture is the same line on both
-sides of the break, so such breaks are closed; neighbouring walls are then
-intersected, so every corner is shared by two walls (relationship modelling),
-also where clutter hid the corner itself. Walls that are square to each other within
-a degree and a half are refitted with one shared orientation, each on its own face.
+directions, then of offsets along each direction. Which of them bound the room
+is one global labelling of their arrangement (footprint.py). The walls of a
+footprint are refitted to the points along them, and walls square to each other
+within three degrees share one orientation, each on its own face, so every
+corner stays the intersection of two walls (relationship modelling).
 """
 from __future__ import annotations
 
@@ -75,6 +72,11 @@ def detect_lines(xy, normals2d, min_points=12, min_extent=0.3) -> list[Line]:
     for d in dirs:
         diff = np.abs((angle - d + 90) % 180 - 90)
         members = np.flatnonzero(diff < 8.0)
+        # The peak's own mean direction, not its bin's: the offsets are histogrammed across it, and
+        # a direction half a bin off smears a wall by centimetres over its length, whichever way
+        # the scan was turned.
+        near = members[diff[members] < 2.0]
+        d = float(np.degrees(np.angle(np.exp(2j * np.radians(angle[near])).sum())) / 2) if len(near) else d
         n = np.array([np.cos(np.radians(d)), np.sin(np.radians(d))])
         offsets = xy[members] @ n
         for peak in peaks(offsets, bin_width=0.01, smooth=1.5, min_share=0.0, min_count=min_points / 2):
@@ -91,15 +93,18 @@ def detect_lines(xy, normals2d, min_points=12, min_extent=0.3) -> list[Line]:
                 continue
             normal, offset, rms = fit_line(xy[inl])
             lines.append(Line(normal, offset, xy[inl], rms))
-    return _merge_duplicates(lines)
+    return _distinct(lines)
 
 
-def _merge_duplicates(lines, angle_tol_deg=6.0, offset_tol=0.05) -> list[Line]:
-    lines = sorted(lines, key=lambda line: -line.support)
+def _distinct(lines, angle_deg=15.0, share=0.5) -> list[Line]:
+    """The lines less a line that is a stronger one seen again: within `angle_deg` of it, with at
+    least `share` of its points on it (a line fitted across a wall at a slant, through a wall and
+    what stands before it)."""
     kept: list[Line] = []
-    for line in lines:
-        if not any(abs(line.normal @ k.normal) > np.cos(np.radians(angle_tol_deg))
-                   and abs(line.offset - k.offset * np.sign(line.normal @ k.normal)) < offset_tol for k in kept):
+    for line in sorted(lines, key=lambda ln: -ln.support):
+        tol = inlier_tolerance(line.points)
+        if not any(abs(line.normal @ k.normal) > np.cos(np.radians(angle_deg))
+                   and np.mean(np.abs(k.distance(line.points)) < tol) >= share for k in kept):
             kept.append(line)
     return kept
 
@@ -119,198 +124,6 @@ def angular_coverage(xy, gap_deg=20.0) -> Coverage:
     if gaps[k] < np.radians(gap_deg):
         return Coverage(True, -np.pi, np.pi)
     return Coverage(False, float(bearing[(k + 1) % len(bearing)]), float(bearing[k]))
-
-
-def footprint_from_lines(lines, coverage: Coverage, bin_deg=0.5, min_support=2, min_share=0.35):
-    """(corners (n, 2) CCW, line index per edge (-1: closed along the scan's extent)).
-
-    A bearing takes the farthest line among those with at least `min_share` of
-    the best-supported line's points on it: a wall glimpsed through a doorway
-    or a window above a real wall has far fewer.
-    """
-    nbins = int(round(360 / bin_deg))
-    centres = -np.pi + (np.arange(nbins) + 0.5) * np.radians(bin_deg)
-    rays = np.column_stack([np.cos(centres), np.sin(centres)])
-    supports = np.array([np.bincount(_bins(line.points, nbins), minlength=nbins) for line in lines])
-    with np.errstate(divide="ignore"):
-        facing = np.array([rays @ line.normal for line in lines])
-        dist = np.where(facing > 0.05, np.array([line.offset for line in lines])[:, None] / facing, np.inf)
-    enough = (supports >= min_support) & (supports >= min_share * supports.max(axis=0)) & np.isfinite(dist)
-    ranked = np.where(enough, dist, -1.0)
-    best_line = np.where(enough.any(axis=0), ranked.argmax(axis=0), -1)
-    order = np.arange(nbins)
-    if not coverage.full:
-        first = _bins(np.array([[np.cos(coverage.start), np.sin(coverage.start)]]), nbins)[0]
-        order = np.roll(order, -first)
-        span = int(np.ceil(np.mod(coverage.end - coverage.start, 2 * np.pi) / np.radians(bin_deg))) + 1
-        order = order[:min(span, nbins)]
-    chosen = best_line[order]
-    known = chosen >= 0
-    sequence = _unify_collinear([int(v) for v in chosen[known]], lines)
-    runs, edges = _clean_runs(sequence, centres[order][known], lines, cyclic=coverage.full)
-    if len(runs) < (3 if coverage.full else 2):
-        return None, None
-    # Each corner with the line of the edge that starts at it (-1: not a fitted wall).
-    corners, edge_lines = [], []
-    if not coverage.full:
-        corners.append(_scan_extent_point(lines[runs[0]], coverage, True))
-        edge_lines.append(runs[0])
-    pairs = zip(runs, runs[1:] + runs[:1], edges) if coverage.full else zip(runs[:-1], runs[1:], edges)
-    for a, b, bearing in pairs:
-        la, lb = lines[a], lines[b]
-        p = g2.line_intersection(la.anchor, la.direction, lb.anchor, lb.direction)
-        if p is None or abs(la.normal @ lb.normal) > np.cos(np.radians(20)):
-            # Parallel neighbours: a step hidden along the bearing where they meet.
-            corners += [_on_ray(la, bearing), _on_ray(lb, bearing)]
-            edge_lines += [-1, b]
-        else:
-            corners.append(p)
-            edge_lines.append(b)
-    if not coverage.full:
-        corners.append(_scan_extent_point(lines[runs[-1]], coverage, False))
-        edge_lines.append(-1)
-    poly = np.array(corners)
-    if g2.polygon_area(poly) <= 0:
-        return None, None
-    return poly, edge_lines
-
-
-def _bins(xy, nbins):
-    bearing = np.arctan2(xy[:, 1], xy[:, 0])
-    return np.minimum(((bearing + np.pi) / (2 * np.pi) * nbins).astype(int), nbins - 1)
-
-
-def _unify_collinear(sequence, lines, angle_deg=8.0, gap=0.08) -> list[int]:
-    """One id for lines that are the same wall seen twice (parallel, a few cm apart)."""
-    alias = list(range(len(lines)))
-    ids = sorted(set(sequence), key=lambda i: -lines[i].support)
-    for k, i in enumerate(ids):
-        for j in ids[:k]:
-            same_way = lines[i].normal @ lines[j].normal > np.cos(np.radians(angle_deg))
-            if same_way and alias[j] == j and np.median(np.abs(lines[j].distance(lines[i].points))) < gap:
-                alias[i] = j
-                break
-    return [alias[v] for v in sequence]
-
-
-def _clean_runs(sequence, bearings, lines, cyclic) -> list[int]:
-    """Line ids of the footprint's walls in order, from the per-bearing choices.
-
-    Two rules close what hid a wall: a run between two runs of the same line
-    is that line (a door, a window, a column or furniture in front of it);
-    and of two neighbouring runs on parallel lines a few centimetres or more
-    apart, the shorter is what stood before the wall (furniture, a column) or
-    was seen through an opening in it (a corridor wall), never the wall. A
-    short run standing before the corner its neighbours would make is the
-    face of something in that corner (the Room 5 pillar).
-    """
-    runs = []
-    for v, b in zip(sequence, bearings):
-        if runs and runs[-1][0] == v:
-            runs[-1][2] = b
-        else:
-            runs.append([v, b, b])
-    changed = True
-    while changed and len(runs) > 2:
-        changed = False
-        runs = _merge_repeats(runs, cyclic)
-        n = len(runs)
-        if _bridge_one_gap(runs, cyclic):
-            changed = True
-            continue
-        for k in range(n) if cyclic else range(n - 1):
-            here, after = runs[k], runs[(k + 1) % n]
-            if _parallel_apart(lines[here[0]], lines[after[0]]):
-                runs.pop(k if _run_length(here, lines) < _run_length(after, lines) else (k + 1) % n)
-                changed = True
-                break
-            if (k > 0 or cyclic) and _cuts_corner(here, runs[k - 1], after, lines):
-                runs.pop(k)
-                changed = True
-                break
-    runs = _merge_repeats(runs, cyclic)
-    # Bearing between each run and the next: where a hidden step between parallel walls lies.
-    edges = [_mid_bearing(r[2], runs[(k + 1) % len(runs)][1]) for k, r in enumerate(runs)]
-    return [r[0] for r in runs], edges
-
-
-def _bridge_one_gap(runs, cyclic, widest=np.radians(75)) -> bool:
-    """Runs between two runs of one line become that line: a wall seen from inside a room is one
-    stretch of bearings, so whatever broke it stood before it or was seen through it. Only gaps up
-    to `widest` are bridged (a near door, window or pillar): a line met again much later is another
-    surface that happens to lie on it. Changes `runs` in place; True when it bridged something."""
-    n = len(runs)
-    for i in range(n):
-        for gap in range(2, n if cyclic else n - i):
-            j = (i + gap) % n
-            if runs[j][0] != runs[i][0]:
-                continue
-            if np.mod(runs[j][1] - runs[i][2], 2 * np.pi) <= widest:
-                for k in range(1, gap):
-                    runs[(i + k) % n][0] = runs[i][0]
-                return True
-            break
-    return False
-
-
-def _merge_repeats(runs, cyclic):
-    out = []
-    for r in runs:
-        if out and out[-1][0] == r[0]:
-            out[-1][2] = r[2]
-        else:
-            out.append(list(r))
-    if cyclic and len(out) > 1 and out[0][0] == out[-1][0]:
-        out[0][1] = out[-1][1]
-        out.pop()
-    return out
-
-
-def _cuts_corner(run, before, after, lines, short=0.8) -> bool:
-    if _run_length(run, lines) >= short or before[0] == after[0]:
-        return False
-    la, lb, x = lines[before[0]], lines[after[0]], lines[run[0]]
-    corner = g2.line_intersection(la.anchor, la.direction, lb.anchor, lb.direction)
-    if corner is None:
-        return True
-    mid = (run[1] + run[2]) / 2
-    return float(np.linalg.norm(corner)) > float(np.linalg.norm(_on_ray(x, mid)))
-
-
-def _parallel_apart(a: Line, b: Line, angle_deg=12.0) -> bool:
-    return abs(a.normal @ b.normal) > np.cos(np.radians(angle_deg))
-
-
-def _run_length(run, lines) -> float:
-    """Length of its line seen within a run's bearings (a line seen at a grazing angle is short)."""
-    line = lines[run[0]]
-    bearing = np.arctan2(line.points[:, 1], line.points[:, 0])
-    inside = np.mod(bearing - run[1], 2 * np.pi) <= np.mod(run[2] - run[1], 2 * np.pi) + 1e-9
-    return float(np.ptp(line.points[inside] @ line.direction)) if inside.sum() > 1 else 0.0
-
-
-def _scan_extent_point(line: Line, coverage: Coverage, at_start: bool) -> np.ndarray:
-    """Where a partial scan's first or last wall meets the scan's extent.
-
-    A half-turn sweep (the thesis rig) ends on the line through the scanner
-    square to its mean bearing; narrower coverage ends on its extreme rays.
-    """
-    span = np.mod(coverage.end - coverage.start, 2 * np.pi)
-    if span < np.radians(170):
-        return _on_ray(line, coverage.start if at_start else coverage.end)
-    mid = coverage.start + span / 2
-    across = np.array([-np.sin(mid), np.cos(mid)])  # along the closing line, towards the start side
-    p = g2.line_intersection(np.zeros(2), across, line.anchor, line.direction)
-    return p if p is not None else _on_ray(line, coverage.start if at_start else coverage.end)
-
-
-def _on_ray(line: Line, bearing: float) -> np.ndarray:
-    ray = np.array([np.cos(bearing), np.sin(bearing)])
-    return ray * line.offset / max(ray @ line.normal, 1e-6)
-
-
-def _mid_bearing(b0, b1) -> float:
-    return float(b0 + np.mod(b1 - b0, 2 * np.pi) / 2)
 
 
 def lines_from_polygon(corners, observed) -> tuple[list[Line], list[int]]:
@@ -349,12 +162,12 @@ def refine_walls(corners, edge_lines, lines, xy, iterations=2):
             if len(idx) >= 10:
                 normal, offset, rms = fit_line(xy[idx])
                 lines[li] = Line(normal, offset, xy[idx], rms)
-        corners = _reintersect(corners, edge_lines, lines)
+        corners = reintersect(corners, edge_lines, lines)
     lines = square_walls(lines, sorted({li for li in edge_lines if li >= 0}))
-    return _reintersect(corners, edge_lines, lines), lines
+    return reintersect(corners, edge_lines, lines), lines
 
 
-def square_walls(lines, used, angle_deg=1.5, lean_deg=1.0, min_share=0.4) -> list[Line]:
+def square_walls(lines, used, angle_deg=3.0, lean_deg=1.0, min_share=0.4) -> list[Line]:
     """Walls within `angle_deg` of parallel or perpendicular to each other share one orientation,
     each placed on its densest face; a wall whose face leans away from it keeps its own line.
 
@@ -445,7 +258,9 @@ def _turned(face: Line, angle) -> Line:
     return Line(normal, offset, face.points, float(np.sqrt(((across - offset) ** 2).mean())))
 
 
-def _reintersect(corners, edge_lines, lines):
+def reintersect(corners, edge_lines, lines):
+    """Each corner where its two walls' lines meet; a corner on one fitted line (a partial scan's
+    end, a hidden step) slid onto it."""
     n = len(corners)
     out = corners.copy()
     for k in range(n):
