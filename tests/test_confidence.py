@@ -18,6 +18,7 @@ from presure_addon.core.noise import RANGE_NOISE
 from presure_addon.core.pipeline import Pipeline, PipelineParams
 from presure_addon.core.simulate.rooms import Box, Opening, SimRoom, _desk
 from presure_addon.core.simulate.samples import simulate
+from presure_addon.core.simulate.scanner import RigParams, levelled_frame
 
 SAMPLES = REPO / "sample_scans"
 
@@ -273,17 +274,32 @@ def test_the_second_pcl_scan_looks_into_the_adjoining_spaces(real_dir):
         assert ("free_space_leaves_room" in codes) == warned, name
 
 
+def true_inputs(sim):
+    """What assess_confidence reads, from the simulator alone: every return in SCAN_A's levelled frame
+    (the truth model's), its true label, its half's true station and its range."""
+    to_a, origin_a = levelled_frame(sim.halves[0].rotation), sim.halves[0].origin
+    points = np.vstack([(h.points @ h.rotation.T + h.origin - origin_a) @ to_a.T for h in sim.halves])
+    stations = np.vstack([np.repeat([(h.origin - origin_a) @ to_a.T], len(h.points), axis=0) for h in sim.halves])
+    ranges = np.concatenate([np.linalg.norm(h.points, axis=1) for h in sim.halves])
+    return points, sim.labels, stations, ranges
+
+
 def test_a_denser_scan_weighs_the_same():
-    pipe, result, _ = run("room4")
-    points, labels, stations, ranges = inputs(pipe, result)
-    # Each return four times, a few millimetres apart, in scan order: 200,000 points, over the 150,000
-    # weighed, as a rig with four beams where this one has one would give.
-    rng = np.random.default_rng(0)
-    dense = np.repeat(points, 4, axis=0) + rng.normal(0, 0.002, (4 * len(points), 3))
-    denser = assess(result.model, dense, np.repeat(labels, 4), np.repeat(stations, 4, axis=0), np.repeat(ranges, 4))
-    assert len(dense) > 150_000
-    assert denser.room == pytest.approx(pipe.confidence.room, abs=0.01)
-    assert [w.confidence for w in denser.walls] == pytest.approx([w.confidence for w in pipe.confidence.walls], abs=0.02)
+    # Room 5 from the thesis rig and from one twice as fine both ways (half the pan and beam steps:
+    # four times the returns, beyond the MAX_POINTS that are weighed), scored on the true model with
+    # the true labels, so only confidence's weighing of the returns is under test. Room 5's chair
+    # backs hide parts of three walls, so their `seen` is well below 1 and moves if fewer sweeps or
+    # one half's returns were weighed.
+    thesis, fine = (simulate("room5", seed=0, rig=rig) for rig in (RigParams(), RigParams(pan_steps=281, beam_step_deg=0.5)))
+    coarse, dense = (assess(sim.truth, *true_inputs(sim)) for sim in (thesis, fine))
+    assert len(fine.labels) > max(150_000, 3.5 * len(thesis.labels))
+    assert min(w.confidence for w in coarse.walls) < 0.7
+    # Measured: room 0.807 (thesis) vs 0.812 (fine), walls within 0.014. The finer rig does see a
+    # little more wall between the chair backs, and the thesis rig alone moves a wall by up to 0.02
+    # between seeds, hence the bounds; weighing only the first MAX_POINTS returns (half A and part of
+    # half B) instead of every k-th gives room 0.70 and walls up to 0.22 off.
+    assert dense.room == pytest.approx(coarse.room, abs=0.015)
+    assert [w.confidence for w in dense.walls] == pytest.approx([w.confidence for w in coarse.walls], abs=0.03)
 
 
 def test_confidence_does_not_depend_on_where_the_cloud_s_origin_is():
