@@ -382,7 +382,8 @@ def test_ifc_openings_void_their_walls_and_are_filled(tmp_path):
 def test_ifc_refuses_a_bad_thickness():
     model = layered_model()
     model.walls[3].thickness = 0
-    with pytest.raises(ParameterError, match="wall 4"):
+    # Walls are numbered from 0, as in report.json, the HTML report and the warnings.
+    with pytest.raises(ParameterError, match=r"\(wall 3: 0\)"):
         room_ifc(model, "r")
 
 

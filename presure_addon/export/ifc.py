@@ -68,7 +68,7 @@ def room_ifc(model: RoomModel, name: str, report: dict | None = None, facility: 
     """The room as an ifcopenshell file (IFC4)."""
     bad = [k for k, w in enumerate(model.walls) if not w.thickness > 0]
     if bad:
-        raise ParameterError(f"wall thickness must be positive (wall {bad[0] + 1}: {model.walls[bad[0]].thickness})")
+        raise ParameterError(f"wall thickness must be positive (wall {bad[0]}: {model.walls[bad[0]].thickness})")
     return _RoomIfc(_ifcopenshell(), model, name, report or {}, facility or {}).build()
 
 
