@@ -86,6 +86,18 @@ def test_run_all_reports_the_warnings_and_keeps_them_for_the_panel(sample_scans,
     assert stages.stored_warnings(room) == warnings
 
 
+def test_model_room_drops_the_last_assessment_s_warnings_and_the_next_assessment_stores_them(sample_scans):
+    room = import_room(sample_scans["room4"])
+    assert bpy.ops.presure.run_all() == {"FINISHED"}
+    warnings = stages.stored_warnings(room)
+    assert any(w.startswith("the second half's shift along the bearing") for w in warnings)  # as above
+    assert bpy.ops.presure.model_room() == {"FINISHED"}
+    # A new model: the warnings were of the old one (its walls, its footprint), so none are shown.
+    assert stages.stored_warnings(room) == [] and "presure_warnings" not in room
+    assert bpy.ops.presure.assess() == {"FINISHED"}
+    assert stages.stored_warnings(room) == warnings  # the same scans and model: the same warnings again
+
+
 def test_rerunning_a_stage_replaces_only_its_result(sample_scans):
     room = import_room(sample_scans["room1"])
     bpy.ops.presure.remove_clutter()
