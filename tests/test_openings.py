@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 
 from conftest import scans_of
-from presure_addon.core.model import NOISE, RoomModel
+from presure_addon.core.model import NOISE, WALL, RoomModel
 from presure_addon.core.openings import _Station
 from presure_addon.core.pipeline import Pipeline
 from presure_addon.core.simulate.openings import OPENING_ROOMS, edge_spacing
 from presure_addon.core.simulate.rooms import get_room
+from presure_addon.core.simulate.raycast import build_scene, first_hits
 from presure_addon.core.simulate.samples import simulate
-from presure_addon.core.simulate.scanner import RigParams
+from presure_addon.core.simulate.scanner import RigParams, levelled_frame
 
 # A scan places an edge no closer than its beams sample the wall (edge_spacing, from the rig's nominal steps and
 # the true geometry, not from the detector): the issue's 3 cm holds where beams meet the wall 3 cm apart or less,
@@ -95,6 +96,50 @@ def test_an_edge_hidden_behind_furniture_is_reported_unseen_and_reached():
                if t.wall == 0 and t.kind == "window" and t.sill > 0.9]
     assert "sill" in f.unseen
     assert abs(f.sill - t.sill) <= 0.05  # the opening reaches at least its lowest open beam
+
+
+def truly_seen_share(sim, scene, opening, edge, beside=0.05, step=0.025):
+    """The share of a true opening's edge along which some station of the simulation has a clear line of
+    sight to the wall just beyond it (`beside` outside the opening, every `step` along the edge), ray cast
+    against the simulator's own scene from its true stations within each half's field: the truth of
+    whether the edge could be seen, with nothing from the detector."""
+    to_a, origin_a = levelled_frame(sim.halves[0].rotation), sim.halves[0].origin
+    a = sim.truth.footprint[sim.truth.walls[opening.wall].corners[0]]
+    along = (opening.end - opening.start) / np.linalg.norm(opening.end - opening.start)
+    t0, t1 = float((opening.start - a) @ along), float((opening.end - a) @ along)
+    if edge in ("start", "end"):
+        z = np.arange(opening.sill + step / 2, opening.head, step)
+        t = np.full(len(z), t0 - beside if edge == "start" else t1 + beside)
+    else:
+        t = np.arange(t0 + step / 2, t1, step)
+        z = np.full(len(t), opening.sill - beside if edge == "sill" else opening.head + beside)
+    targets = np.column_stack([a + t[:, None] * along, sim.truth.floor_z + z]) @ to_a + origin_a  # to_a: a yaw
+    seen = np.zeros(len(targets), bool)
+    for half in sim.halves:
+        towards = targets - half.origin
+        distance = np.linalg.norm(towards, axis=1)
+        in_field = (towards @ half.rotation)[:, 0] >= 0  # a half scans the half-space ahead of its scanner
+        ranges, labels, _ = first_hits(scene, half.origin, towards / distance[:, None])
+        seen |= in_field & (labels == WALL) & (ranges > distance - 0.03)  # nothing before the wall (skirting aside)
+    return float(seen.mean())
+
+
+@pytest.mark.parametrize("name", ["glass_office", "partial_lab", "room1", "room3", "room4", "room5"])
+def test_edges_reported_unseen_are_no_more_than_the_truly_hidden_ones(name):
+    # Truly hidden: the wall beyond the edge is in clear sight along less than a quarter of it. Measured on
+    # these rooms (seed 3, thesis rig): of 62 edges 2 are truly hidden (glass_office's sill behind a desk,
+    # nothing of it in sight; room5's door end behind a chair, 15 %) and 1 is reported unseen (that sill);
+    # the other partly hidden edges (room5's door start 39 %, room3's 57 %) are reported seen.
+    sim, result = converted(name)
+    scene = build_scene(sim.room)
+    pairs = matched(result.model.openings, sim.truth.openings)
+    assert len(pairs) == len(result.model.openings) >= 2  # every opening found is a true one
+    edges = [(t, f, edge) for t, f in pairs for edge in ("start", "end", "sill", "head")
+             if not (edge == "sill" and t.kind == "door")]
+    hidden = {(id(f), edge) for t, f, edge in edges if truly_seen_share(sim, scene, t, edge) < 0.25}
+    reported = {(id(f), edge) for _, f, edge in edges if edge in f.unseen}
+    assert len(reported) / len(edges) <= len(hidden) / len(edges)
+    assert reported <= hidden  # and each edge reported unseen is one the truth hides
 
 
 def test_stretches_too_coarse_to_tell_are_named_not_guessed():
