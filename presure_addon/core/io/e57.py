@@ -26,8 +26,9 @@ _GRID = {"rowIndex": "row", "columnIndex": "column"}
 # Buffer types libE57 fills. Row and column can exceed 65535: 'q' (int64), as pye57's binding
 # fills a C long ('l') as 32-bit even where long is 64-bit.
 _BUFFER_TYPES = {**dict.fromkeys(_CARTESIAN + _SPHERICAL, "d"), "intensity": "f",
-                 **dict.fromkeys(_COLOURS, "H"), **dict.fromkeys(_GRID, "q"),
+                 **dict.fromkeys(_COLOURS, "f"), **dict.fromkeys(_GRID, "q"),
                  "cartesianInvalidState": "b", "sphericalInvalidState": "b"}
+_MOVE_ROWS = 1 << 16  # rows of points posed at a time (1.5 MB of float64 each way)
 
 
 def read_e57(path):
@@ -69,10 +70,7 @@ def _read_scans(path, image, libe57, headers):
     for index, header in enumerate(headers):
         kept = _read_one(path, image, libe57, header, index, optional, points[filled:], extra, filled)
         rotation, station = _pose(path, header, index)
-        block = points[filled:filled + kept]
-        if not np.array_equal(rotation, np.eye(3)):
-            block[:] = block @ rotation.T
-        block += station
+        _move(points[filled:filled + kept], rotation, station)
         station_index[filled:filled + kept] = index
         stations.append(station)
         filled += kept
@@ -80,6 +78,21 @@ def _read_scans(path, image, libe57, headers):
     return StationCloud(points=points[:filled],
                         extra={names.get(name, name): values[:filled] for name, values in extra.items()},
                         stations=np.array(stations, float), station_index=station_index[:filled])
+
+
+def _move(block, rotation, station, rows=_MOVE_ROWS):
+    """Rotate and shift `block` (N, 3) in place, `rows` at a time: each piece is rotated into one reused
+    buffer and shifted back while both are in cache, with no scan-sized temporaries."""
+    rotate = not np.array_equal(rotation, np.eye(3))
+    buffer = np.empty((min(rows, len(block)), 3))
+    for start in range(0, len(block), rows):
+        piece = block[start:start + rows]
+        if rotate:
+            rotated = buffer[:len(piece)]
+            np.matmul(piece, rotation.T, out=rotated)
+            np.add(rotated, station, out=piece)
+        else:
+            piece += station
 
 
 def _read_one(path, image, libe57, header, index, optional, out, extra, offset):
@@ -113,7 +126,9 @@ def _read_one(path, image, libe57, header, index, optional, out, extra, offset):
         for name in _SPHERICAL:
             add(name, np.empty(count, _BUFFER_TYPES[name]))
     for name in optional:
-        direct = name == "intensity"  # already the type kept; the others are converted below
+        # Intensity and colours land in their float32 targets (libE57 converts integers to float: colours are
+        # then scaled in place); the grid indices go through int64 buffers (see _BUFFER_TYPES).
+        direct = name not in _GRID
         add(name, extra[name][offset:offset + count] if direct else np.empty(count, _BUFFER_TYPES[name]))
     if invalid in fields:
         add(invalid, np.empty(count, _BUFFER_TYPES[invalid]))
@@ -134,12 +149,9 @@ def _read_one(path, image, libe57, header, index, optional, out, extra, offset):
         target = extra[name][offset:offset + count]
         if name in _COLOURS:
             low, high = _limits(path, libe57, prototype.get(name), index)
-            scale = np.float32(1 / max(high - low, 1))
             if low:
-                np.subtract(arrays[name], low, out=target, dtype=np.float32)  # in place: no temporaries
-                target *= scale
-            else:  # colours start at 0 in practice: one pass
-                np.multiply(arrays[name], scale, out=target, dtype=np.float32)
+                target -= np.float32(low)
+            target *= np.float32(1 / max(high - low, 1))
         elif name in _GRID:
             target[:] = arrays[name]
     if invalid not in arrays:
