@@ -264,8 +264,8 @@ def perturbations(points, dropout_trials):
 def real_table(trials=3):
     """The PCL scans as they are and perturbed (see `perturbations`; `trials` random 1 % dropouts
     each); then per scan how many trials stay within 3 cm of its unperturbed length and width."""
-    print("| scan | perturbation | length m | width m | height m | corners | walls found in |")
-    print("|---|---|---|---|---|---|---|")
+    print("| scan | perturbation | length m | width m | height m | corners |")
+    print("|---|---|---|---|---|---|")
     summary = []
     for name in ("room_scan1", "room_scan2"):
         scan = read_scan(REAL / f"{name}.pcd")
@@ -284,8 +284,8 @@ def real_table(trials=3):
             else:
                 count += 1
                 close += max(abs(length - reference[0]), abs(width - reference[1])) <= 0.03
-            print(f"| {name} | {label} | {length:.3f} | {width:.3f} | {model.height:.3f} | {len(model.footprint)} | "
-                  f"{pipeline.surfacing.figures['radius_m']} |", flush=True)
+            print(f"| {name} | {label} | {length:.3f} | {width:.3f} | {model.height:.3f} | {len(model.footprint)} |",
+                  flush=True)
         summary.append(f"{name}: {close} of {count} perturbed trials within 3 cm of the unperturbed length and width")
     print()
     print("\n".join(summary))

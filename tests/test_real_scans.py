@@ -5,9 +5,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from conftest import REPO, SHARED_REAL
+from presure_addon.core.io import Scan, read_scan
+from presure_addon.core.pipeline import Pipeline
 
 SCANS = ("room_scan1", "room_scan2")
 
@@ -39,8 +42,22 @@ def test_each_pcl_scan_gives_the_main_room(name, out_root):
     assert [c["height"] for c in room["ceilings"]] == [room["height"]]  # beams are no ceiling level
 
 
-def test_the_two_pcl_scans_agree_on_the_room_within_5_cm(out_root):
-    # The scans stand about 1.9 m apart, turned by about 40 degrees; the room is the same.
+def test_the_two_pcl_scans_agree_on_the_room_within_3_cm(out_root):
+    # The scans stand about 1.9 m apart, turned by about 40 degrees; the room is the same (issue 10's target).
     first, second = (converted_room(name, out_root) for name in SCANS)
     for key in ("length", "width", "height"):
-        assert abs(first[key] - second[key]) < 0.05, (key, first[key], second[key])
+        assert abs(first[key] - second[key]) < 0.03, (key, first[key], second[key])
+
+
+def _dimensions(points):
+    model = Pipeline([Scan(points, "turned", "m", ["x", "y", "z"], {})]).run_all().model
+    return np.array([*model.length_width, model.height])
+
+
+@pytest.mark.parametrize("degrees", [37.0, -113.0])
+def test_turning_a_real_scan_about_the_vertical_changes_the_room_by_under_a_centimetre(degrees, out_root):
+    # Nothing physical changes; before the global footprint a turn moved the first scan's length by 9-10 cm.
+    points = read_scan(SHARED_REAL / "pcl-room-scans" / "room_scan1.pcd").points
+    c, s = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
+    turned = points @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T
+    assert np.abs(_dimensions(turned) - _dimensions(points)).max() < 0.01

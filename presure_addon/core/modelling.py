@@ -12,7 +12,7 @@ from .errors import PipelineError
 from .model import Ceiling, RoomModel, Wall
 from .normals import plan_normals
 from .footprint import WallExtent, free_space_ends, global_footprint
-from .walls import angular_coverage, detect_lines, inlier_tolerance, lines_from_polygon, refine_walls
+from .walls import angular_coverage, detect_lines, inlier_tolerance, refine_walls
 
 VERTICAL_NZ = 0.3  # |n_z| below this: a vertical surface
 HORIZONTAL_NZ = 0.9
@@ -55,8 +55,9 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None, stat
     the origin) or (N, 3) the station that saw each point.
 
     The footprint is one global labelling of the wall lines' arrangement by the free space the
-    beams crossed (footprint.py). With an `envelope` (the surfacing stage's detection), its
-    walls are refitted to these points instead of being found again.
+    beams crossed (footprint.py). With an `envelope` (the surfacing stage's detection), its walls
+    are the model's, and only the ceilings, the columns and the walls' support come from these
+    points (the structure).
     """
     pts, nrm = np.asarray(points, float), np.asarray(normals, float)
     xy, z = pts[:, :2], pts[:, 2]
@@ -74,16 +75,17 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None, stat
     # A first guess of the levels sets the wall band; they are found again inside the footprint.
     fit = vertical & WALL_REFIT.mask(z, floor_z, levels)
     if envelope is not None:
-        lines, edge_lines = lines_from_polygon(envelope.footprint, [w.observed for w in envelope.walls])
+        # The walls are the surfacing stage's detection: the model is not fitted twice.
         corners = envelope.footprint.copy()
+        edge_lines = [k if wall.observed else -1 for k, wall in enumerate(envelope.walls)]
         partial = envelope.partial  # clutter removal leaves gaps in bearing; the scan's coverage is the envelope's
     else:
         station_xyz = np.zeros_like(pts) if stations is None else np.asarray(stations, float)
         lines = detect_lines(xy[fit], facing[fit])
         corners, edge_lines, partial = _global_footprint(lines, xy, z, vertical, facing, station_xyz, floor_z, levels,
                                                            overhead if ceiling_seen else np.zeros(len(z), bool))
-    corners, lines = refine_walls(corners, edge_lines, lines, xy[fit])
-    corners, edge_lines = _simplified(corners, edge_lines, lines)
+        corners, lines = refine_walls(corners, edge_lines, lines, xy[fit])
+        corners, edge_lines = _simplified(corners, edge_lines, lines)
     if ceiling_seen:
         horizontal_above = overhead & g2.point_in_polygon(xy, corners)
         levels = detect_levels(z[horizontal_above], floor_z) or levels
@@ -96,12 +98,13 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None, stat
                                    model.ceiling_heights, facing)
     model.walls = _walls(corners, edge_lines, xy[fit])
     figures = {
-        "wall_lines_found": len(lines),
         "corners": len(corners),
         "ceiling_levels": [round(h, 4) for h in levels] if ceiling_seen else [],
         "columns": len(model.columns),
         "coverage": "partial" if partial else "full",
     }
+    if envelope is None:
+        figures["wall_lines_found"] = len(lines)
     return ModellingResult(model, figures)
 
 

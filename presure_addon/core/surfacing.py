@@ -120,19 +120,20 @@ def remove_clutter(points, normals, floor_z, scan_index=None, origins=((0.0, 0.0
         if len(idx) >= 3:
             meshes.append(idx[ball_mesh(pts[idx], origin, radius)])
     tris = np.vstack(meshes) if meshes else np.zeros((0, 3), int)
-    envelope = None
+    envelope, detection = None, {}
     if method == "ball_fretting":
         structure = _shell(tris, len(pts), shell_share)
     else:
         stations = np.array(origins)[scan_index]
-        envelope = model_room(pts, normals, floor_z, stations=stations).model
+        found = model_room(pts, normals, floor_z, stations=stations)
+        envelope, detection = found.model, {"wall_lines_found": found.figures["wall_lines_found"]}
         ranges = np.linalg.norm(pts - stations, axis=1)
         structure = structure_mask(label_points(pts, ranges, np.ones(len(pts), bool), envelope, stations[:, 2]))
     after = int(np.count_nonzero(structure[tris].all(axis=1))) if len(tris) else 0
     result = SurfacingResult(structure, method, radius, len(tris), after, envelope)
     result.figures = {"method": method, "radius_m": round(radius, 4), "triangles_before": len(tris),
                       "triangles_after": after, "clutter_percent_mesh": round(result.clutter_percent_mesh, 3),
-                      "clutter_percent_points": round(result.clutter_percent_points, 3)}
+                      "clutter_percent_points": round(result.clutter_percent_points, 3), **detection}
     return result
 
 
