@@ -139,7 +139,7 @@ def _neighbourhood(rel, k, range_noise, grid):
     hard = np.flatnonzero(test.hard)
     beside_lost, refitted = test.leave_out(~first)
     fed = np.zeros(n, bool)
-    for ring in (beams.near[:, hard], beams.far[:, hard]):
+    for ring in (beams.near[:, beams.slot[hard]], beams.far[:, beams.slot[hard]]):
         fed[hard] |= ((ring >= 0) & refitted[np.maximum(ring, 0)]).any(axis=0)
     agreeing = test.agreement(np.arange(n))
     lost = agreeing < test.agreeing
@@ -149,13 +149,49 @@ def _neighbourhood(rel, k, range_noise, grid):
     return keep, beams.around
 
 
+def _sparse(name):
+    """A property reading the array `name` of the object's `_Sparse` store (it is replaced as the store grows)."""
+    return property(lambda self: self.sparse.arrays[name])
+
+
+class _Sparse:
+    """Per-point arrays held only for the points given a slot, the slot on the last axis: the lattice and the
+    fits are needed for a few percent of a scan (points near those the cheap tests leave undecided), and
+    arrays over every point written at such scattered points would have nearly every page touched (at a
+    million points a quarter of a gigabyte, and the time to fault it in)."""
+
+    def __init__(self, n):
+        self.slot = np.full(n, -1, np.int32)
+        self.used = 0
+        self.arrays = {}
+        self._fill = {}
+
+    def add(self, name, lead, dtype, fill):
+        """An array of shape (*lead, slots) of `dtype`, `fill` where not written."""
+        self.arrays[name] = np.full((*lead, max(self.used, 1)), fill, dtype)
+        self._fill[name] = fill
+
+    def place(self, rows):
+        """Slots for `rows` (unique), given to those without one; the arrays grow by doubling."""
+        new = rows[self.slot[rows] < 0]
+        used = self.used + len(new)
+        for name, array in self.arrays.items():
+            if array.shape[-1] < used:
+                grown = np.full((*array.shape[:-1], max(used, 2 * array.shape[-1])), self._fill[name], array.dtype)
+                grown[..., :self.used] = array[..., :self.used]
+                self.arrays[name] = grown
+        self.slot[new] = np.arange(self.used, used, dtype=np.int32)
+        self.used = used
+        return self.slot[rows]
+
+
 class _Beams:
     """A scan's beams, their k nearest neighbours in direction, and on demand the lattice: per sector of
     (azimuth, elevation) around a beam the nearest of them and the one beyond it on that line.
 
     Neighbour arrays are neighbour-major (one row per sector, line position or neighbour rank), so that
-    sums over neighbours add whole rows. Per-point arrays are filled on demand and only read where filled:
-    they are allocated without being written, which at a million points is most of their cost."""
+    sums over neighbours add whole rows. The lattice, and the runs and planes fitted on it, are held only for
+    the points that need them (`_Sparse`), and only read where filled."""
 
     def __init__(self, rel, ranges, k, range_noise, grid):
         n = len(rel)
@@ -170,13 +206,15 @@ class _Beams:
         self.q = 1.0 / np.maximum(ranges, 1e-9)  # inverse range
         self.noise = sigma * self.q ** 2  # range noise expressed in inverse range
         self.weight = 1.0 / self.noise ** 2
-        self.near = np.empty((SECTORS, n), np.int32)  # nearest beam in each sector, -1 for none
-        self.far = np.empty((SECTORS, n), np.int32)  # the beam beyond it on the same line
-        self.near_at = np.zeros((2, SECTORS, n), np.float32)  # their tangent offsets (east, north; radians)
-        self.far_at = np.zeros((2, SECTORS, n), np.float32)
+        self.sparse = _Sparse(n)
+        self.slot = self.sparse.slot  # of each point in the sparse arrays, -1 for none
+        self.sparse.add("near", (SECTORS,), np.int32, -1)  # nearest beam in each sector, -1 for none
+        self.sparse.add("far", (SECTORS,), np.int32, -1)  # the beam beyond it on the same line
+        self.sparse.add("near_at", (2, SECTORS), np.float32, 0)  # their tangent offsets (east, north; radians)
+        self.sparse.add("far_at", (2, SECTORS), np.float32, 0)
         # Their positions along the line through the point: angular distances, negative in sectors 4-7.
-        self.step = np.zeros((SECTORS, n), np.float32)
-        self.reach = np.zeros((SECTORS, n), np.float32)
+        self.sparse.add("step", (SECTORS,), np.float32, 0)
+        self.sparse.add("reach", (SECTORS,), np.float32, 0)
         self.has_near = np.zeros(n, bool)
         self.has_far = np.zeros(n, bool)
 
@@ -186,19 +224,20 @@ class _Beams:
         if not len(rows):
             return
         self._nearest(rows)
-        ring = self.near[:, rows]
+        at = self.slot[rows]
+        ring = self.near[:, at]
         self._nearest(np.unique(ring[ring >= 0]))
-        near = self.near[:, rows]
-        far = np.where(near >= 0, self.near[np.arange(SECTORS)[:, None], np.maximum(near, 0)], -1)
+        near = self.near[:, at]
+        far = np.where(near >= 0, self.near[np.arange(SECTORS)[:, None], self.slot[np.maximum(near, 0)]], -1)
         near_at, far_at = self._offsets(np.maximum(near, 0), rows), self._offsets(np.maximum(far, 0), rows)
         step, reach = np.hypot(*near_at), np.hypot(*far_at)
         # The beam beyond must continue the line: farther out, in about the same direction.
         along = (near_at * far_at).sum(axis=0)
-        self.far[:, rows] = np.where((near >= 0) & (far >= 0) & (reach > 1.5 * step)
-                                     & (along > 0.95 * step * reach), far, -1)
-        self.near_at[:, :, rows], self.far_at[:, :, rows] = near_at, far_at
+        self.far[:, at] = np.where((near >= 0) & (far >= 0) & (reach > 1.5 * step)
+                                   & (along > 0.95 * step * reach), far, -1)
+        self.near_at[:, :, at], self.far_at[:, :, at] = near_at, far_at
         side = np.where(np.arange(SECTORS) < 4, 1, -1)[:, None]
-        self.step[:, rows], self.reach[:, rows] = step * side, reach * side
+        self.step[:, at], self.reach[:, at] = step * side, reach * side
         self.has_far[rows] = True
 
     def _nearest(self, rows):
@@ -213,7 +252,8 @@ class _Beams:
         columns = np.arange(len(rows))
         for rank in range(len(around) - 1, -1, -1):  # farthest first, so the nearest of each sector is written last
             near[sector[rank], columns] = around[rank]
-        self.near[:, rows] = near[:SECTORS]
+        at = self.sparse.place(rows)
+        self.near[:, at] = near[:SECTORS]
         self.has_near[rows] = True
 
     def _offsets(self, j, rows, tangent=True):
@@ -222,6 +262,10 @@ class _Beams:
         d_az = self.azimuth[j] - self.azimuth[rows]
         d_az = np.where(d_az > np.pi, d_az - 2 * np.pi, np.where(d_az < -np.pi, d_az + 2 * np.pi, d_az))
         return np.stack([d_az * self.cos_el[rows] if tangent else d_az, self.elevation[j] - self.elevation[rows]])
+
+    near, far = _sparse("near"), _sparse("far")
+    near_at, far_at = _sparse("near_at"), _sparse("far_at")
+    step, reach = _sparse("step"), _sparse("reach")
 
     @staticmethod
     def on_lines(near, far):
@@ -242,16 +286,21 @@ class _SurfaceTest:
             rows = slice(start, start + _CHUNK)
             j = b.around[:, rows]
             self.same[:, rows] = (b.q[j] - b.q[rows]) ** 2 < AGREES ** 2 * (b.noise[rows] ** 2 + b.noise[j] ** 2)
-        self.line_z = np.empty((4, n))
-        self.run = np.empty((4, 4, n), np.int32)  # beams of each line's best run, -1 for those left out
-        self.run_sums = np.zeros((6, 4, n))  # its least-squares sums (see _runs)
+        # Held for the points with a lattice (b.slot): those with runs are among them.
+        self.sparse = b.sparse
+        self.sparse.add("line_z", (4,), float, np.inf)  # how well each line's best run meets the point
+        self.sparse.add("run", (4, 4), np.int32, -1)  # beams of each line's best run, -1 for those left out
+        self.sparse.add("run_sums", (6, 4), float, 0)  # its least-squares sums (see _runs)
+        self.sparse.add("inverse", (6,), float, 0)  # of the point's plane fit normal matrix
+        self.sparse.add("plane", (3,), float, 0)  # 1/r relative to the point's = a + g . tangent offset
         self.has_runs = np.zeros(n, bool)
         self.has_plane = np.zeros(n, bool)
-        self.inverse = np.zeros((6, n))  # of the point's plane fit normal matrix
-        self.plane = np.zeros((3, n))  # 1/r relative to the point's = a + g . tangent offset
         self.own = np.zeros(n, bool)
         self.agreeing = np.zeros(n, int)  # beams among the k nearest at the point's range, when last decided
         self.hard = np.zeros(n, bool)  # whether that decision needed planes
+
+    line_z, run, run_sums = _sparse("line_z"), _sparse("run"), _sparse("run_sums")
+    inverse, plane = _sparse("inverse"), _sparse("plane")
 
     def leave_out(self, rejected):
         """Stop using `rejected` beams as neighbours. Returns which points lost a beam beside them, and
@@ -261,10 +310,10 @@ class _SurfaceTest:
         self.usable = ~rejected
         beside_lost, refitted = np.zeros(len(rejected), bool), np.zeros(len(rejected), bool)
         rows = np.flatnonzero(b.has_far)
-        for ring in (b.near[:, rows], b.far[:, rows]):
+        for ring in (b.near[:, b.slot[rows]], b.far[:, b.slot[rows]]):
             beside_lost[rows] |= ((ring >= 0) & rejected[np.maximum(ring, 0)]).any(axis=0)
         rows = np.flatnonzero(self.has_runs)
-        run = self.run[:, :, rows]
+        run = self.run[:, :, b.slot[rows]]
         refitted[rows] = ((run >= 0) & rejected[np.maximum(run, 0)]).any(axis=(0, 1))
         self.has_runs[refitted] = self.has_plane[refitted] = False
         return beside_lost, refitted
@@ -281,7 +330,7 @@ class _SurfaceTest:
         keep = agreeing >= MANY_AGREEING
         rest = ~keep
         self._fit_runs(rows[rest])
-        on_line = self.line_z[:, rows[rest]] < MEETS
+        on_line = self.line_z[:, self.b.slot[rows[rest]]] < MEETS
         keep[rest] = ((on_line.any(axis=0) | (agreeing[rest] >= AGREEING))
                       & ~self._between(rows[rest], on_line))
         # The rest need planes: their own, then those of their nearest neighbours, then, where one of
@@ -312,7 +361,7 @@ class _SurfaceTest:
         """The usable nearest beams of `rows` per sector, and the usable beams beyond them (-1 for none)."""
         b = self.b
         b.ensure(rows)
-        near, far = b.near[:, rows], b.far[:, rows]
+        near, far = b.near[:, b.slot[rows]], b.far[:, b.slot[rows]]
         near = np.where((near >= 0) & self.usable[np.maximum(near, 0)], near, -1)
         far = np.where((near >= 0) & (far >= 0) & self.usable[np.maximum(far, 0)], far, -1)
         return near, far
@@ -330,7 +379,8 @@ class _SurfaceTest:
         the outer one on either side."""
         b = self.b
         beams = b.on_lines(*self._rings(rows))
-        x = b.on_lines(b.step[:, rows], b.reach[:, rows])
+        at = b.slot[rows]
+        x = b.on_lines(b.step[:, at], b.reach[:, at])
         present = beams >= 0
         j = np.maximum(beams, 0)
         w = b.weight[j] * present
@@ -350,31 +400,32 @@ class _SurfaceTest:
             z = np.where(complete, _run_meets(sums, 3, noise.flat[short]), np.inf)
             better = z < line_z.flat[short]
             line_z.flat[short[better]], run.flat[short[better]] = z[better], kind
-        self.line_z[:, rows] = line_z
+        self.line_z[:, at] = line_z
         found = run >= 0
-        self.run[:, :, rows] = np.where([found & (run != 2), found, found, found & (run != 1)], beams, -1)
+        self.run[:, :, at] = np.where([found & (run != 2), found, found, found & (run != 1)], beams, -1)
         for i, t in enumerate(terms):
             left_out = np.where(run == 1, t[3], np.where(run == 2, t[0], 0.0))
-            self.run_sums[i][:, rows] = np.where(found, whole[i] - left_out, 0.0)
+            self.run_sums[i][:, at] = np.where(found, whole[i] - left_out, 0.0)
 
     def _planes(self, rows):
         """For `rows` with straight runs on two lines or more, the plane through the point and the beams of
         those runs, from the runs' sums (a beam at position x along a line with heading h is at tangent offset
         x h); the point is on its own plane when the plane fits and, fitted without it, predicts it."""
         b = self.b
-        on_line = self.line_z[:, rows] < MEETS
-        sw, swx, swxx, swq, swxq, swqq = np.where(on_line, self.run_sums[:, :, rows], 0.0)
+        at = b.slot[rows]
+        on_line = self.line_z[:, at] < MEETS
+        sw, swx, swxx, swq, swxq, swqq = np.where(on_line, self.run_sums[:, :, at], 0.0)
         he, hn = _headings(b, rows)
         a = np.stack([b.weight[rows] + sw.sum(axis=0), (swx * he).sum(axis=0), (swx * hn).sum(axis=0),
                       (swxx * he * he).sum(axis=0), (swxx * he * hn).sum(axis=0), (swxx * hn * hn).sum(axis=0)])
         rhs = np.stack([swq.sum(axis=0), (swxq * he).sum(axis=0), (swxq * hn).sum(axis=0)])
         inverse, det = _inverse3(a)
         plane = _times3(inverse, rhs)
-        count = 1 + ((self.run[:, :, rows] >= 0) & on_line).sum(axis=(0, 1))
+        count = 1 + ((self.run[:, :, at] >= 0) & on_line).sum(axis=(0, 1))
         misfit = np.maximum(swqq.sum(axis=0) - (plane * rhs).sum(axis=0), 0.0)
         fitted = ((on_line.sum(axis=0) >= 2) & (count >= PLANE_POINTS) & (det > 0)
                   & (misfit < STRAIGHT ** 2 * np.maximum(count - 3, 1)))
-        self.inverse[:, rows], self.plane[:, rows] = inverse, plane
+        self.inverse[:, at], self.plane[:, at] = inverse, plane
         self.own[rows] = fitted & (self._left_out_z(rows, rows, np.zeros((2, len(rows))), True) < MEETS)
 
     def _left_out_z(self, point, source, offset, member):
@@ -382,9 +433,10 @@ class _SurfaceTest:
         without it (sigmas)."""
         b = self.b
         design = np.stack([np.ones(offset.shape[1:]), offset[0], offset[1]])
-        v = (design * _times3(self.inverse[:, source], design)).sum(axis=0)
+        at = b.slot[source]
+        v = (design * _times3(self.inverse[:, at], design)).sum(axis=0)
         kept_out = np.maximum(1.0 - np.where(member, v * b.weight[point], 0.0), 1e-9)
-        error = (b.q[point] - b.q[source] - (design * self.plane[:, source]).sum(axis=0)) / kept_out
+        error = (b.q[point] - b.q[source] - (design * self.plane[:, at]).sum(axis=0)) / kept_out
         return np.abs(error) / np.sqrt(b.noise[point] ** 2 + np.maximum(v, 0.0) / kept_out)
 
     def _neighbour_planes(self, rows, neighbours, beyond):
@@ -393,10 +445,10 @@ class _SurfaceTest:
         b = self.b
         source = np.maximum(neighbours, 0)
         # The point lies back along the offset of its neighbour, in (nearly) the neighbour's tangent plane.
-        offset = -(b.far_at if beyond else b.near_at)[:, :, rows]
+        offset = -(b.far_at if beyond else b.near_at)[:, :, b.slot[rows]]
         # Only a run on the line through both can hold the point.
         lines = np.arange(SECTORS) % 4
-        member = (self.run[:, lines[:, None], source] == rows).any(axis=0)
+        member = (self.run[:, lines[:, None], b.slot[source]] == rows).any(axis=0)
         predicts = self._left_out_z(np.broadcast_to(rows, source.shape), source, offset, member) < NEIGHBOUR_PLANE
         return ((neighbours >= 0) & self.own[source] & predicts).sum(axis=0)
 
@@ -405,7 +457,7 @@ class _SurfaceTest:
         its beams do not run straight along; where a beam straddling a depth edge lands."""
         b = self.b
         side = np.zeros((SECTORS, len(rows)), np.int8)
-        for ring in (b.far[:, rows], b.near[:, rows]):  # the nearest beam decides when it is clear
+        for ring in (b.far[:, b.slot[rows]], b.near[:, b.slot[rows]]):  # the nearest beam decides when it is clear
             j = np.maximum(ring, 0)
             dq = b.q[j] - b.q[rows]
             limit = CLEARLY * np.sqrt(b.noise[rows] ** 2 + b.noise[j] ** 2)
@@ -417,8 +469,9 @@ class _SurfaceTest:
 def _headings(b: _Beams, rows):
     """Each line's unit heading in the tangent plane (east, north; 2, 4 lines, rows): from the beam on its own
     side, else the opposite one."""
-    offsets = b.near_at[:, :, rows]
-    heading = np.where(b.near[:4, rows] >= 0, offsets[:, :4], -offsets[:, 4:])
+    at = b.slot[rows]
+    offsets = b.near_at[:, :, at]
+    heading = np.where(b.near[:4, at] >= 0, offsets[:, :4], -offsets[:, 4:])
     return heading / np.maximum(np.hypot(*heading), 1e-18)
 
 
