@@ -104,10 +104,14 @@ class _Station:
         offsets = points - origin
         ranges = np.linalg.norm(offsets, axis=1)
         keep = ranges > 1e-6
-        self.points, self.ranges = points[keep], ranges[keep]
+        if not keep.all():  # most scans have no return at the station: no copies
+            points, offsets, ranges = points[keep], offsets[keep], ranges[keep]
+        self.points, self.ranges = points, ranges
         self.sigma = range_noise[0] + range_noise[1] * self.ranges
-        self.directions = offsets[keep] / self.ranges[:, None]
-        self.tree = tree = cKDTree(self.directions)
+        self.directions = offsets / self.ranges[:, None]
+        # Built unbalanced and without shrinking its nodes: twice as fast to build, and the searches below are
+        # few (a sample of the beams, the wall samples) and return the same neighbours.
+        self.tree = tree = cKDTree(self.directions, balanced_tree=False, compact_nodes=False)
         # The beam spacing: a rectangular grid of beams has its 4th neighbour one coarse step away.
         sample = self.directions[:: max(1, len(self.directions) // 5000)]
         distances, _ = tree.query(sample, k=5)
