@@ -38,9 +38,21 @@ def horizontal_band(points, ranges, tol, station_z=0.0) -> np.ndarray:
     return np.minimum(tol, HORIZONTAL_SLACK + tol * grazing)
 
 
+_CHUNK = 1 << 16  # points labelled together (each point's label is its own): temporaries that stay in cache
+
+
 def label_points(points, ranges, keep, model: RoomModel, station_z=0.0) -> np.ndarray:
     """`station_z`: the height of each point's station in the model frame (scalar or (N,))."""
-    pts = np.asarray(points, float)
+    pts, ranges, keep = np.asarray(points, float), np.asarray(ranges), np.asarray(keep, bool)
+    station_z = np.broadcast_to(station_z, len(pts))
+    labels = np.empty(len(pts), np.uint8)
+    for start in range(0, len(pts), _CHUNK):
+        rows = slice(start, start + _CHUNK)
+        labels[rows] = _label_chunk(pts[rows], ranges[rows], keep[rows], model, station_z[rows])
+    return labels
+
+
+def _label_chunk(pts, ranges, keep, model: RoomModel, station_z) -> np.ndarray:
     xy, z = pts[:, :2], pts[:, 2]
     tol = surface_tolerance(ranges)
     inside = g2.point_in_polygon(xy, model.footprint)
@@ -58,10 +70,11 @@ def label_points(points, ranges, keep, model: RoomModel, station_z=0.0) -> np.nd
     }
     kinds = np.array(list(distances))
     stacked = np.vstack(list(distances.values()))
-    nearest, closest = stacked.argmin(axis=0), stacked.min(axis=0)
+    nearest = stacked.argmin(axis=0)
+    closest = np.take_along_axis(stacked, nearest[None], axis=0)[0]
     labels = np.where(closest <= tol, kinds[nearest], CLUTTER).astype(np.uint8)
     beyond = (~inside & (d_wall > tol)) | (z < model.floor_z - tol) | (z > roof + tol)
-    removed = ~np.asarray(keep, bool) & (closest > tol / 4)
+    removed = ~keep & (closest > tol / 4)
     labels[beyond | removed] = NOISE
     return labels
 
