@@ -185,7 +185,7 @@ def _grid_neighbours(dirs, grid: ScanGrid, k):
     cannot prove get the widest window, read beam by beam, when they are few (holes in the grid)."""
     lattice = _Lattice(dirs, grid)
     n, fans, beams = len(dirs), len(grid.azimuth), len(grid.elevation)
-    idx = np.empty((n, k + 1), np.int64)
+    idx = np.empty((n, k + 1), np.int32)  # a scan has fewer than 2^31 beams: half the memory
     idx[:, 0] = np.arange(n)
     proved = np.zeros(n, bool)
     fan_half, beam_half = _windows(grid, k)
