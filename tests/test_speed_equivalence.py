@@ -75,7 +75,7 @@ def test_station_shares_count_the_beams_a_brute_force_search_finds():
     targets = points[rng.choice(len(points), 100, replace=False)] * 1.01  # just beyond returns: near many beams
     d = targets / np.linalg.norm(targets, axis=1)[:, None]
     _, near = station.tree.query(d, k=16, distance_upper_bound=station.radius)
-    by_tree = (near < len(station.points)).sum(axis=1)
+    by_tree = (near < len(station.xy)).sum(axis=1)
     chord = np.linalg.norm(station.directions[None, :, :] - d[:, None, :], axis=2)
     by_brute_force = np.minimum((chord <= station.radius).sum(axis=1), 16)
     assert station.radius == RADIUS * station.step

@@ -106,9 +106,10 @@ class _Station:
         keep = ranges > 1e-6
         if not keep.all():  # most scans have no return at the station: no copies
             points, offsets, ranges = points[keep], offsets[keep], ranges[keep]
-        self.points, self.ranges = points, ranges
+        self.ranges = ranges
+        self.xy = np.ascontiguousarray(points[:, :2])  # all that placing a return against a wall plane needs
         self.sigma = range_noise[0] + range_noise[1] * self.ranges
-        self.directions = offsets / self.ranges[:, None]
+        self.directions = np.divide(offsets, self.ranges[:, None], out=offsets)  # the offsets are not needed again
         # Built unbalanced and without shrinking its nodes: twice as fast to build, and the searches below are
         # few (a sample of the beams, the wall samples) and return the same neighbours.
         self.tree = tree = cKDTree(self.directions, balanced_tree=False, compact_nodes=False)
@@ -160,9 +161,9 @@ class _Station:
         0 beyond it, 1 before it, 2 on it, -1 for an index the tree returned for no neighbour (the number of
         returns). Only the neighbours looked at are placed, so a wall costs its samples, not the scan."""
         inward, offset = plane
-        found = indices < len(self.points)
+        found = indices < len(self.xy)
         picked = indices[found]
-        depth = self.points[picked, :2] @ inward - offset  # positive in front of the wall
+        depth = self.xy[picked] @ inward - offset  # positive in front of the wall
         on_wall = ON_WALL * self.sigma[picked]
         # A mixed pixel (a beam straddling two surfaces) lies between them: on a wall seen at a grazing angle,
         # up to one beam spacing of range beyond it. Through an opening a beam returns from well beyond.
