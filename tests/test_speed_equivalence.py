@@ -11,7 +11,7 @@ from presure_addon.core.openings import RADIUS, _Station
 
 def test_sparse_rows_keep_what_was_written_as_they_grow():
     store = noise._Sparse(1000)
-    store.add("value", (2,), np.int32, -1)
+    store.add("value", (2,), np.int32)
     rng = np.random.default_rng(0)
     written = {}
     for _ in range(40):  # many small placements: the arrays grow several times

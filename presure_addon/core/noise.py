@@ -158,18 +158,17 @@ class _Sparse:
     """Per-point arrays held only for the points given a slot, the slot on the last axis: the lattice and the
     fits are needed for a few percent of a scan (points near those the cheap tests leave undecided), and
     arrays over every point written at such scattered points would have nearly every page touched (at a
-    million points a quarter of a gigabyte, and the time to fault it in)."""
+    million points a quarter of a gigabyte, and the time to fault it in). Every entry of a slot is written
+    before it is read; the arrays are allocated as zeros, so that pages past the slots in use are not touched."""
 
     def __init__(self, n):
         self.slot = np.full(n, -1, np.int32)
         self.used = 0
         self.arrays = {}
-        self._fill = {}
 
-    def add(self, name, lead, dtype, fill):
-        """An array of shape (*lead, slots) of `dtype`, `fill` where not written."""
-        self.arrays[name] = np.full((*lead, max(self.used, 1)), fill, dtype)
-        self._fill[name] = fill
+    def add(self, name, lead, dtype):
+        """An array of shape (*lead, slots) of `dtype`."""
+        self.arrays[name] = np.zeros((*lead, max(self.used, 1)), dtype)
 
     def place(self, rows):
         """Slots for `rows` (unique), given to those without one; the arrays grow by doubling."""
@@ -177,7 +176,7 @@ class _Sparse:
         used = self.used + len(new)
         for name, array in self.arrays.items():
             if array.shape[-1] < used:
-                grown = np.full((*array.shape[:-1], max(used, 2 * array.shape[-1])), self._fill[name], array.dtype)
+                grown = np.zeros((*array.shape[:-1], max(used, 2 * array.shape[-1])), array.dtype)
                 grown[..., :self.used] = array[..., :self.used]
                 self.arrays[name] = grown
         self.slot[new] = np.arange(self.used, used, dtype=np.int32)
@@ -208,13 +207,13 @@ class _Beams:
         self.weight = 1.0 / self.noise ** 2
         self.sparse = _Sparse(n)
         self.slot = self.sparse.slot  # of each point in the sparse arrays, -1 for none
-        self.sparse.add("near", (SECTORS,), np.int32, -1)  # nearest beam in each sector, -1 for none
-        self.sparse.add("far", (SECTORS,), np.int32, -1)  # the beam beyond it on the same line
-        self.sparse.add("near_at", (2, SECTORS), np.float32, 0)  # their tangent offsets (east, north; radians)
-        self.sparse.add("far_at", (2, SECTORS), np.float32, 0)
+        self.sparse.add("near", (SECTORS,), np.int32)  # nearest beam in each sector, -1 for none
+        self.sparse.add("far", (SECTORS,), np.int32)  # the beam beyond it on the same line
+        self.sparse.add("near_at", (2, SECTORS), np.float32)  # their tangent offsets (east, north; radians)
+        self.sparse.add("far_at", (2, SECTORS), np.float32)
         # Their positions along the line through the point: angular distances, negative in sectors 4-7.
-        self.sparse.add("step", (SECTORS,), np.float32, 0)
-        self.sparse.add("reach", (SECTORS,), np.float32, 0)
+        self.sparse.add("step", (SECTORS,), np.float32)
+        self.sparse.add("reach", (SECTORS,), np.float32)
         self.has_near = np.zeros(n, bool)
         self.has_far = np.zeros(n, bool)
 
@@ -288,11 +287,11 @@ class _SurfaceTest:
             self.same[:, rows] = (b.q[j] - b.q[rows]) ** 2 < AGREES ** 2 * (b.noise[rows] ** 2 + b.noise[j] ** 2)
         # Held for the points with a lattice (b.slot): those with runs are among them.
         self.sparse = b.sparse
-        self.sparse.add("line_z", (4,), float, np.inf)  # how well each line's best run meets the point
-        self.sparse.add("run", (4, 4), np.int32, -1)  # beams of each line's best run, -1 for those left out
-        self.sparse.add("run_sums", (6, 4), float, 0)  # its least-squares sums (see _runs)
-        self.sparse.add("inverse", (6,), float, 0)  # of the point's plane fit normal matrix
-        self.sparse.add("plane", (3,), float, 0)  # 1/r relative to the point's = a + g . tangent offset
+        self.sparse.add("line_z", (4,), float)  # how well each line's best run meets the point
+        self.sparse.add("run", (4, 4), np.int32)  # beams of each line's best run, -1 for those left out
+        self.sparse.add("run_sums", (6, 4), float)  # its least-squares sums (see _runs)
+        self.sparse.add("inverse", (6,), float)  # of the point's plane fit normal matrix
+        self.sparse.add("plane", (3,), float)  # 1/r relative to the point's = a + g . tangent offset
         self.has_runs = np.zeros(n, bool)
         self.has_plane = np.zeros(n, bool)
         self.own = np.zeros(n, bool)
