@@ -158,8 +158,9 @@ class _Sparse:
     """Per-point arrays held only for the points given a slot, the slot on the last axis: the lattice and the
     fits are needed for a few percent of a scan (points near those the cheap tests leave undecided), and
     arrays over every point written at such scattered points would have nearly every page touched (at a
-    million points a quarter of a gigabyte, and the time to fault it in). Every entry of a slot is written
-    before it is read; the arrays are allocated as zeros, so that pages past the slots in use are not touched."""
+    million points a quarter of a gigabyte, and the time to fault it in). A point's entries are written before
+    they are read, except where a caller reads at a point without a slot (slot -1, the last column) and masks
+    what it read; the arrays are allocated as zeros, so that pages past the slots in use are not touched."""
 
     def __init__(self, n):
         self.slot = np.full(n, -1, np.int32)
