@@ -87,7 +87,7 @@ def test_beams_out_through_a_window_end_at_the_wall():
     ends_xyz = np.column_stack([ends, np.full(len(ends), CEILING)])
     stations_xyz = np.column_stack([np.zeros((len(ends), 2)), np.full(len(ends), STATION_Z)])
     faces, facing = _east_wall_with_window()
-    extents = [fp.WallExtent(line, faces, facing, [CEILING], 1.8) for line in walls]
+    extents = fp.wall_extents(walls, faces, facing, [CEILING], 1.8)
     stopped = fp.free_space_ends(walls, extents, stations_xyz, ends_xyz)
     assert np.all(stopped[len(inside):, 0] < 4.0 + 1e-9)  # every beam through the window stops at the wall
     reach = np.linalg.norm(inside, axis=1)
@@ -105,7 +105,7 @@ def test_a_beam_under_the_ceiling_is_no_wall():
     x = np.full(400, 1.0)
     y, z = np.meshgrid(np.linspace(-1.5, 2.5, 40), np.linspace(2.4, CEILING - 0.16, 10))
     faces = np.column_stack([x, y.ravel(), z.ravel()])
-    extent = fp.WallExtent(beam, faces, np.tile([1.0, 0.0], (400, 1)), [CEILING], 1.8)
+    [extent] = fp.wall_extents([beam], faces, np.tile([1.0, 0.0], (400, 1)), [CEILING], 1.8)
     end = np.array([[3.0, 0.5, CEILING]])
     stopped = fp.free_space_ends([beam], [extent], np.array([[0.0, 0.0, STATION_Z]]), end)
     assert stopped[0, 0] > 2.9  # under the beam: on to the ceiling return

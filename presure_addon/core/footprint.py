@@ -63,39 +63,47 @@ def free_space_ends(lines, extents, stations_xyz, ends_xyz, end_gap=0.05, mount=
     return stations_xyz[:, :2] + reach[:, None] * plan
 
 
-class WallExtent:
-    """What of a line is solid, along it (bins of `grid`, spread over the beam spacing there): the
-    lowest and highest return facing its way. A line whose returns reach down to `low` (a wall, a
-    partition; not a beam under the ceiling, a lamp or a shelf's top) blocks, where it has
-    returns, every beam that crossed it below their top: a beam out through its window or its
-    door, or under its lintel, went on into what is not this room. Any other line blocks only
-    between its lowest and highest return, and a line with less than `min_wall` of wall above the
-    furniture (the operator beside the rig, a lamp) blocks nothing. Returns within `ceiling_gap` of a ceiling are no
-    wall's: right over a station the ceiling's normals are ill-posed and some pass for vertical."""
+def wall_extents(lines, faces_xyz, facing, ceilings_z, low, ceiling_gap=0.15, angle_deg=15.0,
+                 min_wall=1.0) -> list[WallExtent]:
+    """One `WallExtent` a line, from the vertical returns `faces_xyz` (their plan normals
+    `facing`) within its inlier tolerance and facing its way. Returns within `ceiling_gap` of a
+    ceiling are no wall's (right over a station the ceiling's normals are ill-posed and some pass
+    for vertical), and a line with less than `min_wall` of wall above the furniture (the operator
+    beside the rig, a lamp) blocks nothing."""
+    xy, z = faces_xyz[:, :2], faces_xyz[:, 2]
+    keep = np.abs(z[:, None] - np.asarray(ceilings_z)[None]).min(axis=1) > ceiling_gap
+    xy, z, facing = xy[keep], z[keep], facing[keep]
+    normals = np.array([ln.normal for ln in lines]).reshape(-1, 2)
+    near = np.abs(xy @ normals.T - np.array([ln.offset for ln in lines])) < inlier_tolerance(xy)[:, None]
+    near &= np.abs(facing @ normals.T) > np.cos(np.radians(angle_deg))
+    return [WallExtent(line, np.column_stack([xy[on], z[on]]) if _Support(line).filled.sum() * GRID >= min_wall
+                       else np.zeros((0, 3)), low) for line, on in zip(lines, near.T)]
 
-    def __init__(self, line: Line, vertical_xyz, facing, ceilings_z, low, grid=GRID, ceiling_gap=0.15,
-                 angle_deg=15.0, min_low=0.5, min_wall=1.0):
-        xy, z = vertical_xyz[:, :2], vertical_xyz[:, 2]
-        on = (np.abs(line.distance(xy)) < inlier_tolerance(xy)) & (np.abs(facing @ line.normal) > np.cos(np.radians(angle_deg)))
-        on &= np.abs(z[:, None] - np.asarray(ceilings_z)[None]).min(axis=1) > ceiling_gap
-        if _Support(line, grid).filled.sum() * grid < min_wall:
-            on[:] = False
-        t, z = xy[on] @ line.direction, z[on]
-        self.grid = grid
+
+class WallExtent:
+    """What of a line is solid, along it (bins of GRID, spread over the beam spacing there): the
+    lowest and highest of its own returns `own_xyz`. A line whose returns reach down to `low` (a
+    wall, a partition; not a beam under the ceiling, a lamp or a shelf's top) blocks, where it has
+    returns, every beam that crossed it below their top: a beam out through its window or its door,
+    or under its lintel, went on into what is not this room. Any other line blocks only between
+    its lowest and highest return."""
+
+    def __init__(self, line: Line, own_xyz, low, min_low=0.5):
+        t, z = own_xyz[:, :2] @ line.direction, own_xyz[:, 2]
         self.t0 = float(t.min()) if len(t) else 0.0
-        count = int((t.max() - self.t0) / grid) + 1 if len(t) else 1
-        idx = ((t - self.t0) / grid).astype(int)
+        count = int((t.max() - self.t0) / GRID) + 1 if len(t) else 1
+        idx = ((t - self.t0) / GRID).astype(int)
         top, bottom = np.full(count, -np.inf), np.full(count, np.inf)
         np.maximum.at(top, idx, z)
         np.minimum.at(bottom, idx, z)
-        size = 2 * _gap_bins(line, grid) + 1
+        size = 2 * _gap_bins(line, GRID) + 1
         self.top = ndimage.maximum_filter1d(top, size=size)
         self.bottom = ndimage.minimum_filter1d(bottom, size=size)
-        if np.count_nonzero(bottom < low) * grid >= min_low:
+        if np.count_nonzero(bottom < low) * GRID >= min_low:
             self.bottom = np.where(np.isfinite(self.top), -np.inf, np.inf)
 
     def blocks(self, t, z, clearance) -> np.ndarray:
-        idx = np.floor((t - self.t0) / self.grid).astype(int)
+        idx = np.floor((t - self.t0) / GRID).astype(int)
         ok = (idx >= 0) & (idx < len(self.top))
         out = np.zeros(len(t), bool)
         out[ok] = (z[ok] < self.top[idx[ok]] + clearance) & (z[ok] > self.bottom[idx[ok]] - clearance)
@@ -127,8 +135,8 @@ def global_footprint(lines: list[Line], stations_xy, ends_xy, keep_out=None, mar
     ys, xs = np.mgrid[0:shape[0], 0:shape[1]]
     centres = lo + (np.column_stack([xs.ravel(), ys.ravel()]) + 0.5) * grid
     side = (centres @ normals.T > offsets).reshape(*shape, len(offsets))
-    _, cell = np.unique(np.packbits(side, axis=2).reshape(-1, (len(offsets) + 7) // 8), axis=0,
-                        return_inverse=True)
+    packed = np.ascontiguousarray(np.packbits(side, axis=2).reshape(-1, (len(offsets) + 7) // 8))
+    _, cell = np.unique(packed.view(np.dtype((np.void, packed.shape[1]))).ravel(), return_inverse=True)
     cell = cell.reshape(shape)
     seen = _visible(centres, stations_xy, ends_xy).reshape(shape)
     excluded = ~side[..., -1] if keep_out is not None else np.zeros(shape, bool)
@@ -205,7 +213,7 @@ class _Support:
     """Where along a line (bins of `grid` from `t0`) its wall points lie, gaps up to the beam
     spacing there closed."""
 
-    def __init__(self, line: Line, grid):
+    def __init__(self, line: Line, grid=GRID):
         t = line.points @ line.direction
         self.t0, self.grid = float(t.min()), grid
         count = int((t.max() - self.t0) / grid) + 1

@@ -11,7 +11,7 @@ from .columns import detect_columns
 from .errors import PipelineError
 from .model import Ceiling, RoomModel, Wall
 from .normals import plan_normals
-from .footprint import WallExtent, free_space_ends, global_footprint
+from .footprint import free_space_ends, global_footprint, wall_extents
 from .walls import angular_coverage, detect_lines, inlier_tolerance, refine_walls
 
 VERTICAL_NZ = 0.3  # |n_z| below this: a vertical surface
@@ -127,8 +127,8 @@ def _global_footprint(lines, xy, z, vertical, facing, station_xyz, floor_z, leve
     # normals are ill-posed and some pass for vertical.
     rel = np.column_stack([xy, z]) - station_xyz
     face = vertical & (np.abs(rel[:, 2]) < np.tan(np.radians(STEEPEST)) * np.linalg.norm(rel[:, :2], axis=1))
-    extents = [WallExtent(line, np.column_stack([xy[face], z[face]]), facing[face], floor_z + np.asarray(levels),
-                          floor_z + WALL_LOW) for line in lines]
+    extents = wall_extents(lines, np.column_stack([xy[face], z[face]]), facing[face], floor_z + np.asarray(levels),
+                           floor_z + WALL_LOW)
     ends = free_space_ends(lines, extents, station_xyz[high], np.column_stack([xy[high], z[high]]))
     corners, edge_lines = global_footprint(lines, station_xy[high], ends, keep_out)
     if corners is None:
