@@ -153,6 +153,7 @@ class Pipeline:
         self.timings: dict[str, float] = {}
         self.source = np.concatenate([np.full(len(s.points), k, np.uint8) for k, s in enumerate(self.scans)])
         self._origins = None  # registered: each station in the model frame, once levelled
+        self._point_ranges = None
         self.centre_station = 0  # the model frame's origin: registered clouds choose it, see _central_station
         self._halves: list[_Half] | None = None
         self.noise: noise_stage.NoiseResult | None = None
@@ -320,10 +321,12 @@ class Pipeline:
         result.structure = structure
         return result
 
-    def _ranges(self, mask=None) -> np.ndarray:
-        mask = np.ones(len(self.source), bool) if mask is None else mask
-        origins = np.array(self.origins)[self.station_of_point[mask]]
-        return np.linalg.norm(self.points[mask] - origins, axis=1)
+    def _ranges(self, mask=slice(None)) -> np.ndarray:
+        """Each point's range from its own station (once the points are registered they stay put)."""
+        if self._point_ranges is None:
+            origins = np.array(self.origins)[self.station_of_point]
+            self._point_ranges = np.linalg.norm(self.points - origins, axis=1)
+        return self._point_ranges[mask]
 
     def _station_z(self, mask=slice(None)) -> np.ndarray:
         """The height of each point's station in the model frame."""
