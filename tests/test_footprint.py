@@ -120,8 +120,32 @@ def test_a_notch_smaller_than_a_corner_is_worth_is_dropped_and_a_larger_one_kept
         lines = walls + [west, north]
         notched = np.array([[-2.0, -1.5], [4.0 - width, -1.5], [4.0 - width, -1.5 + depth], [4.0, -1.5 + depth],
                             [4.0, 2.5], [-2.0, 2.5]])
-        normals = np.array([ln.normal for ln in lines])
-        offsets = np.array([ln.offset for ln in lines])
-        corners, edges = fp._fewer_corners(notched, [0, 4, 5, 1, 2, 3], normals, offsets)
+        corners, edges = fp._fewer_corners(notched, [0, 4, 5, 1, 2, 3], lines)
         _same_polygon(corners, notched if kept else ROOM, 1e-9)
         assert len(edges) == len(corners)
+
+
+def test_a_half_scan_ends_on_the_line_through_its_station():
+    # A half turn looking north (y > 0): the room beyond it, south of the station, was not seen.
+    stations, ends = _ceiling_beams(ROOM)
+    ahead = ends[:, 1] > 0.0
+    corners, edges = fp.global_footprint(_walls(ROOM), stations[ahead], ends[ahead], keep_out=(np.array([0.0, 1.0]), 0.0))
+    _same_polygon(corners, np.array([[-2.0, 0.0], [4.0, 0.0], [4.0, 2.5], [-2.0, 2.5]]), 1e-6)
+    assert edges.count(-1) == 1  # the closing edge is no wall
+
+
+def test_a_short_dense_face_before_a_wall_does_not_move_the_wall():
+    # A 0.4 m radiator 15 cm before the east wall, with more returns on it than the wall has in all.
+    walls = _walls(ROOM)
+    radiator = _line([3.85, 0.0], [3.85, 0.4], count=800)
+    stations, ends = _ceiling_beams(ROOM)
+    corners, _ = fp.global_footprint(walls + [radiator], stations, ends)
+    _same_polygon(corners, ROOM, 1e-6)
+
+
+def test_a_step_in_a_wall_is_kept():
+    # The east wall steps out by 0.3 m for its last 2 m (a chimney breast's return): 0.6 m^2, yet a wall.
+    stepped = np.array([[-2.0, -1.5], [4.0, -1.5], [4.0, 0.5], [4.3, 0.5], [4.3, 2.5], [-2.0, 2.5]])
+    stations, ends = _ceiling_beams(stepped)
+    corners, _ = fp.global_footprint(_walls(stepped), stations, ends)
+    _same_polygon(corners, stepped, 1e-6)

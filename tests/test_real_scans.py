@@ -61,3 +61,14 @@ def test_turning_a_real_scan_about_the_vertical_changes_the_room_by_under_a_cent
     c, s = np.cos(np.radians(degrees)), np.sin(np.radians(degrees))
     turned = points @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]).T
     assert np.abs(_dimensions(turned) - _dimensions(points)).max() < 0.01
+
+
+@pytest.mark.parametrize("start, width", [(30.0, 25.0), (100.0, 40.0)])
+def test_a_wide_sector_hidden_from_a_real_scan_is_no_partial_scan(start, width, out_root):
+    # Something standing beside the rig hides 25-40 degrees of the view: the room is still the room, not
+    # half of it closed through the station (an 8.6 m^2 triangle before this was tested).
+    points = read_scan(SHARED_REAL / "pcl-room-scans" / "room_scan1.pcd").points
+    kept = np.mod(np.degrees(np.arctan2(points[:, 1], points[:, 0])) - start, 360.0) >= width
+    model = Pipeline([Scan(points[kept], "occluded", "m", ["x", "y", "z"], {})]).run_all().model
+    assert not model.partial
+    assert np.abs(np.array([*model.length_width, model.height]) - _dimensions(points)).max() < 0.03

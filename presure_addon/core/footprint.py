@@ -35,8 +35,9 @@ SUPPORTED_PER_M = 0.02
 # An unseen pixel counts less against a cell than a seen one for it: beams leave gaps between
 # them that grow with range, and furniture shadows the space behind it.
 UNSEEN_WEIGHT = 0.3
-SCALE = 1000  # evidence and costs become integer capacities in units of 1/SCALE m^2
 CORNER_AREA = 0.6  # m^2: a corner is worth this much plan area of evidence (a pillar-sized notch is none)
+CORNER_EDGE = 1.0  # m: ... but a seen wall's step with an edge this long is kept whatever its area
+CORNER_DEG = 20.0  # lines nearer parallel than this meet in no corner (a step hides between them)
 REACH = 1.0  # m: how far from what it replaces a corner may be put
 MIN_RUN = 0.25  # metres: a shorter stretch of the outline on one line is a raster step, not a wall
 
@@ -113,7 +114,7 @@ class WallExtent:
 def _gap_bins(line: Line, grid) -> int:
     """Bins between two beams one servo step apart (about 2 degrees on the thesis rig) at the
     wall's range, 0.3 m at least: gaps up to this along a wall are the scan's, not the wall's."""
-    return int(max(0.3, 0.035 * float(np.median(np.linalg.norm(line.points, axis=1)))) / grid)
+    return int(round(max(0.3, 0.035 * float(np.median(np.linalg.norm(line.points, axis=1)))) / grid))
 
 
 def global_footprint(lines: list[Line], stations_xy, ends_xy, keep_out=None, margin=0.5):
@@ -129,7 +130,7 @@ def global_footprint(lines: list[Line], stations_xy, ends_xy, keep_out=None, mar
     seen_xy = np.vstack([stations_xy, ends_xy])
     normals = np.array([ln.normal for ln in lines] + ([keep_out[0]] if keep_out is not None else []))
     offsets = np.array([ln.offset for ln in lines] + ([keep_out[1]] if keep_out is not None else []))
-    lo, hi = _extent(np.vstack([seen_xy] + [ln.points for ln in lines]), normals, offsets, margin)
+    lo, hi = _extent(np.vstack([stations_xy] + [ln.points for ln in lines]), normals, offsets, margin)
     grid = max(GRID, float(np.sqrt(np.prod(hi - lo) / MAX_PIXELS)))
     shape = tuple(np.ceil((hi - lo) / grid).astype(int))[::-1]  # rows (y), columns (x)
     ys, xs = np.mgrid[0:shape[0], 0:shape[1]]
@@ -138,33 +139,46 @@ def global_footprint(lines: list[Line], stations_xy, ends_xy, keep_out=None, mar
     packed = np.ascontiguousarray(np.packbits(side, axis=2).reshape(-1, (len(offsets) + 7) // 8))
     _, cell = np.unique(packed.view(np.dtype((np.void, packed.shape[1]))).ravel(), return_inverse=True)
     cell = cell.reshape(shape)
-    seen = _visible(centres, stations_xy, ends_xy).reshape(shape)
+    seen = _visible(lo, shape, grid, stations_xy, ends_xy)
     excluded = ~side[..., -1] if keep_out is not None else np.zeros(shape, bool)
     support = [_Support(line, grid) for line in lines]
     inside = _min_cut(cell, seen & ~excluded, excluded,
                       _crack_costs(lines, support, side, lo, grid, keep_out is not None), grid)
     if not inside.any():
         return None, None
-    corners, edge_lines = _outline(inside, side, normals, offsets, [ln.support for ln in lines], lo, grid, len(lines))
+    corners, edge_lines = _outline(inside, side, normals, offsets, lines, lo, grid)
     if corners is None:
         return None, None
     return _densest_faces(corners, edge_lines, lines)
 
 
-def _densest_faces(corners, edge_lines, lines, angle_deg=3.0, apart=0.2):
-    """Each edge on whichever of the parallel faces within `apart` of it holds the most returns:
+def _densest_faces(corners, edge_lines, lines, angle_deg=3.0, apart=0.2, min_cover=0.5):
+    """Each edge on whichever of the parallel faces within `apart` of it that run along at least
+    `min_cover` of it (a radiator or a cabinet covers less) holds the most returns along it:
     which of two faces a few centimetres apart (a wall and a window's recess, a radiator or a
     cabinet before it) the cut followed is the grid's chance, while the densest is the face most
     of the wall was seen on, however the scan was turned or thinned."""
     corners, edge_lines = corners.copy(), list(edge_lines)
+    supports = [_Support(line) for line in lines]
     n = len(corners)
     for k, own in enumerate(edge_lines):
         if 0 <= own < len(lines):
-            middle = (corners[k] + corners[(k + 1) % n]) / 2
+            a, b = corners[k], corners[(k + 1) % n]
+            middle, along = (a + b) / 2, (b - a) / max(np.linalg.norm(b - a), 1e-9)
+            half = np.linalg.norm(b - a) / 2
+
+            def returns_along_edge(j):
+                return int(np.count_nonzero(np.abs((lines[j].points - middle) @ along) <= half))
+
+            def covered(j):
+                t = np.arange(-half, half, GRID) + middle @ lines[j].direction
+                return supports[j].at(t).mean() >= min_cover if len(t) else False
+
             faces = [j for j, line in enumerate(lines)
                      if line.normal @ lines[own].normal > np.cos(np.radians(angle_deg))
-                     and abs(line.distance(middle[None])[0]) < apart]
-            edge_lines[k] = max(faces, key=lambda j: lines[j].support)
+                     and abs(line.distance(middle[None])[0]) < apart and covered(j)]
+            if faces:
+                edge_lines[k] = max(faces, key=returns_along_edge)
     return reintersect(corners, edge_lines, lines), edge_lines
 
 
@@ -175,7 +189,7 @@ def _extent(xy, normals, offsets, margin, reach=3.0):
     lo, hi = xy.min(axis=0), xy.max(axis=0)
     i, j = np.triu_indices(len(normals), 1)
     det = normals[i, 0] * normals[j, 1] - normals[i, 1] * normals[j, 0]
-    ok = np.abs(det) > np.sin(np.radians(20))
+    ok = np.abs(det) > np.sin(np.radians(CORNER_DEG))
     i, j, det = i[ok], j[ok], det[ok]
     corners = np.column_stack([offsets[i] * normals[j, 1] - offsets[j] * normals[i, 1],
                                normals[i, 0] * offsets[j] - normals[j, 0] * offsets[i]]) / det[:, None]
@@ -185,22 +199,29 @@ def _extent(xy, normals, offsets, margin, reach=3.0):
     return lo - margin, hi + margin
 
 
-def _visible(centres, stations_xy, ends_xy, bin_deg=0.5, closing_bins=5) -> np.ndarray:
-    """Per plan point, whether a station saw the free space there: it lies no farther from that
+def _visible(lo, shape, grid, stations_xy, ends_xy, bin_deg=0.5, closing_bins=5) -> np.ndarray:
+    """Per pixel, whether a station saw the free space there: it lies no farther from that
     station than the beams' free space reached at its bearing. Bearings are binned finer than
     most scans step; a bin no beam fell in takes its neighbours' reach (a grey closing), and
     the reach at a bearing is the farthest of its beams: one stopped short by a chair leg does
-    not hide what the others saw past it."""
-    seen = np.zeros(len(centres), bool)
+    not hide what the others saw past it. Each station is judged only over the pixels its
+    farthest beam could reach."""
+    seen = np.zeros(shape, bool)
     nbins = int(round(360 / bin_deg))
     where, station = np.unique(np.round(stations_xy, 3), axis=0, return_inverse=True)
-    for s, origin in enumerate(where):
-        rel = ends_xy[station.ravel() == s] - origin
+    order = np.argsort(station.ravel(), kind="stable")
+    for origin, beams in zip(where, np.split(order, np.cumsum(np.bincount(station.ravel()))[:-1])):
+        rel = ends_xy[beams] - origin
+        distance = np.linalg.norm(rel, axis=1)
         reach = np.zeros(nbins)
-        np.maximum.at(reach, _bearing_bins(rel, nbins), np.linalg.norm(rel, axis=1))
+        np.maximum.at(reach, _bearing_bins(rel, nbins), distance)
         reach = ndimage.grey_closing(reach, size=closing_bins, mode="wrap")
-        to = centres - origin
-        seen |= np.linalg.norm(to, axis=1) <= reach[_bearing_bins(to, nbins)]
+        (c0, r0), (c1, r1) = (np.clip(np.floor((origin + side * distance.max() - lo) / grid).astype(int) + pad,
+                                      0, np.array(shape[::-1])) for side, pad in ((-1, 0), (1, 2)))
+        ys, xs = np.mgrid[r0:r1, c0:c1]
+        to = lo + (np.column_stack([xs.ravel(), ys.ravel()]) + 0.5) * grid - origin
+        window = seen[r0:r1, c0:c1]
+        window |= (np.linalg.norm(to, axis=1) <= reach[_bearing_bins(to, nbins)]).reshape(window.shape)
     return seen
 
 
@@ -282,7 +303,10 @@ def _min_cut(cell, seen, excluded, crack_costs, grid) -> np.ndarray:
     cols += [cells, np.full(n, sink)]
     caps += [to_inside, to_outside]
     r, c = np.concatenate(rows), np.concatenate(cols)
-    cap = np.minimum(np.round(np.concatenate(caps) * SCALE), np.iinfo(np.int32).max // 4).astype(np.int32)
+    # Integer capacities, as fine as int32 allows for this room's area: a coarse unit would round
+    # a supported crack's cost by a share that depends on the wall's heading.
+    scale = min(1e5, np.iinfo(np.int32).max / (8.0 * max(total.sum() * area, 1.0)))
+    cap = np.minimum(np.round(np.concatenate(caps) * scale), np.iinfo(np.int32).max // 4).astype(np.int32)
     graph = coo_matrix((cap, (r, c)), shape=(n + 2, n + 2)).tocsr()
     graph.sum_duplicates()
     residual = graph - maximum_flow(graph, source, sink).flow
@@ -293,7 +317,7 @@ def _min_cut(cell, seen, excluded, crack_costs, grid) -> np.ndarray:
     return inside_cell[cell]
 
 
-def _outline(inside, side, normals, offsets, weights, lo, grid, wall_count):
+def _outline(inside, side, normals, offsets, lines, lo, grid):
     """Corners and edge lines of the largest inside region, from its boundary traced pixel edge
     by pixel edge, each edge labelled with the line it lies on."""
     labelled, count = ndimage.label(inside)
@@ -304,7 +328,8 @@ def _outline(inside, side, normals, offsets, weights, lo, grid, wall_count):
     if len(loop) < 8:
         return None, None
     labels = _separating_lines(side, loop, lo, grid, normals, offsets)
-    weights = np.array(list(weights) + [np.inf] * (len(normals) - wall_count), float)
+    wall_count = len(lines)
+    weights = np.array([ln.support for ln in lines] + [np.inf] * (len(normals) - wall_count), float)
     runs = _runs(labels, loop, normals, offsets, weights, lo, grid)
     if len(runs) < 3:
         return None, None
@@ -313,41 +338,57 @@ def _outline(inside, side, normals, offsets, weights, lo, grid, wall_count):
         p = _meet(runs[k - 1][0], line_id, normals, offsets, lo + start * grid)
         corners.extend(p)
         edge_lines.extend([-1] * (len(p) - 1) + [line_id if line_id < wall_count else -1])
-    corners, edge_lines = _fewer_corners(np.array(corners), edge_lines, normals, offsets)
+    corners, edge_lines = _fewer_corners(np.array(corners), edge_lines, lines)
     if len(corners) < 3 or g2.polygon_area(corners) <= 0:
         return None, None
     return corners, edge_lines
 
 
-def _fewer_corners(corners, edge_lines, normals, offsets, longest_chain=4):
+def _fewer_corners(corners, edge_lines, lines, longest_chain=4, min_cover=0.5):
     """Drop a chain of up to `longest_chain` edges whose neighbours' lines meet so near it that
-    the corner they make adds or takes away less than CORNER_AREA: what was cut off a corner or
-    stood in it (a pipe, a cabinet's end, a corner hidden behind something) is not a wall of
-    the room. Smallest first; only where the outline stays simple."""
+    the corner they make adds or takes away less than CORNER_AREA, unless it is a wall's step:
+    an edge of it CORNER_EDGE long or more and every edge of it along a seen wall (its line's
+    returns along `min_cover` of it). What was cut off a corner or stood in it (a pipe, a
+    pillar, a cabinet's end, a corner hidden behind something) is not a wall of the room; a
+    chimney breast is. Smallest first; only where the outline stays simple."""
+    supports = [_Support(line) for line in lines]
+
+    def seen_wall(a, b, j):
+        if j < 0:
+            return False
+        t = np.arange(a @ lines[j].direction, b @ lines[j].direction, GRID * np.sign(
+            (b - a) @ lines[j].direction or 1.0))
+        return len(t) > 0 and supports[j].at(t).mean() >= min_cover
+
     corners, edge_lines = list(corners), list(edge_lines)
     while len(corners) > 3:
         n = len(corners)
         best = None
         for k in range(n):
             # Turned so the chain is edges 1..m: edge 0 and edge m + 1 are its neighbours.
-            turned, lines = corners[k - 1:] + corners[:k - 1], edge_lines[k - 1:] + edge_lines[:k - 1]
+            turned, chain_lines = corners[k - 1:] + corners[:k - 1], edge_lines[k - 1:] + edge_lines[:k - 1]
             for m in range(1, min(longest_chain, n - 3) + 1):
-                a, b = lines[0], lines[m + 1]
+                a, b = chain_lines[0], chain_lines[m + 1]
                 if a < 0 or b < 0:
                     continue
                 if a == b:  # a notch in one wall: the wall runs straight on
                     area = abs(g2.polygon_area(np.array(turned[1:m + 2])))
-                    trial, trial_lines = [turned[0]] + turned[m + 2:], [a] + lines[m + 2:]
-                elif abs(normals[a] @ normals[b]) < np.cos(np.radians(20)):
-                    c = np.linalg.solve(np.array([normals[a], normals[b]]), np.array([offsets[a], offsets[b]]))
-                    if min(np.linalg.norm(c - turned[1]), np.linalg.norm(c - turned[m + 1])) > REACH:
+                    trial, trial_lines = [turned[0]] + turned[m + 2:], [a] + chain_lines[m + 2:]
+                elif abs(lines[a].normal @ lines[b].normal) < np.cos(np.radians(CORNER_DEG)):
+                    c = g2.line_intersection(lines[a].anchor, lines[a].direction, lines[b].anchor, lines[b].direction)
+                    if c is None or min(np.linalg.norm(c - turned[1]), np.linalg.norm(c - turned[m + 1])) > REACH:
                         continue
                     area = abs(g2.polygon_area(np.array(turned[1:m + 2] + [c])))
-                    trial, trial_lines = [turned[0], c] + turned[m + 2:], [a] + lines[m + 1:]
+                    trial, trial_lines = [turned[0], c] + turned[m + 2:], [a] + chain_lines[m + 1:]
                 else:
                     continue
-                if area < CORNER_AREA and (best is None or area < best[0]) and len(trial) >= 3 \
-                        and g2.is_simple(np.array(trial)):
+                if area >= CORNER_AREA or (best is not None and area >= best[0]) or len(trial) < 3:
+                    continue
+                chain = turned[1:m + 2]
+                edges = list(zip(chain[:-1], chain[1:], chain_lines[1:m + 1]))
+                step = any(np.linalg.norm(q - p) >= CORNER_EDGE for p, q, _ in edges) and \
+                    all(seen_wall(p, q, j) for p, q, j in edges)
+                if not step and g2.is_simple(np.array(trial)):
                     best = (area, trial, trial_lines)
         if best is None:
             break
@@ -470,7 +511,7 @@ def _meet(a, b, normals, offsets, where, reach=3.0) -> list:
     intersection, or, where that lies beyond `reach` of where the runs meet (near-parallel
     lines: a step hidden between them), the feet of the step."""
     na, nb = normals[a], normals[b]
-    if abs(na @ nb) < np.cos(np.radians(20)):
+    if abs(na @ nb) < np.cos(np.radians(CORNER_DEG)):
         corner = np.linalg.solve(np.array([na, nb]), np.array([offsets[a], offsets[b]]))
         if np.linalg.norm(corner - where) < reach:
             return [corner]

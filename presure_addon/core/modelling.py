@@ -28,7 +28,6 @@ class ModellingResult:
 class WallBand:
     """Heights where wall lines are looked for: from `bottom` above the floor to
     `below_ceiling` under the lowest ceiling level (or the highest one)."""
-    name: str
     bottom: float
     below_ceiling: float
     under_highest: bool = False
@@ -43,9 +42,10 @@ class WallBand:
 
 # Walls are found and refitted over their whole height above furniture: radiators, cabinets and
 # skirting boards in front of a wall would pull its line into the room.
-WALL_REFIT = WallBand("above furniture", 1.25, 0.05, under_highest=True)
+WALL_REFIT = WallBand(1.25, 0.05, under_highest=True)
 # Beams that end above the door heads crossed only the room's own space (but for a window's upper part).
 DOOR_HEAD = 2.1
+HALF_TURN_DEG = 200.0  # a view no wider than this is a half scan, closed through its station
 STEEPEST = 60.0  # degrees of elevation from the station
 WALL_LOW = 1.8  # a line with returns this low (below the door heads) is a wall or a partition: no ceiling beam, soffit or lamp
 
@@ -114,11 +114,15 @@ def _global_footprint(lines, xy, z, vertical, facing, station_xyz, floor_z, leve
     did not look all round its station (a half scan) ends on the line through the station square
     to the middle of its view."""
     station_xy = station_xyz[:, :2]
-    reach = np.linalg.norm(xy - station_xy, axis=1) > far
-    coverage = angular_coverage(xy[reach] - station_xy[reach])
+    away = np.linalg.norm(xy - station_xy, axis=1) > far
+    coverage = angular_coverage(xy[away] - station_xy[away])
+    span = np.mod(coverage.end - coverage.start, 2 * np.pi) if not coverage.full else 2 * np.pi
+    # A view of half a turn or little more (a half scan) is closed on the line through its station;
+    # a gap in a wider one is something that stood before the scanner, unseen like any other.
+    half_turn = span <= np.radians(HALF_TURN_DEG)
     keep_out = None
-    if not coverage.full:
-        middle = coverage.start + np.mod(coverage.end - coverage.start, 2 * np.pi) / 2
+    if half_turn:
+        middle = coverage.start + span / 2
         ahead = np.array([np.cos(middle), np.sin(middle)])
         keep_out = (ahead, float(ahead @ station_xy[0]))
     # Beams out through a window's upper part end on what is outside, never on this room's ceiling.
@@ -132,11 +136,12 @@ def _global_footprint(lines, xy, z, vertical, facing, station_xyz, floor_z, leve
     ends = free_space_ends(lines, extents, station_xyz[high], np.column_stack([xy[high], z[high]]))
     corners, edge_lines = global_footprint(lines, station_xy[high], ends, keep_out)
     if corners is None:
-        raise PipelineError(f"no closed footprint: found {len(lines)} wall lines, too few around the scanner")
+        raise PipelineError(f"no closed footprint: {len(lines)} wall lines and {len(high)} returns above the door "
+                            "heads do not enclose the scanner")
     # Walls are numbered counter-clockwise from the first corner past due west of the frame's
     # station (the first half's, or the central one of registered clouds).
     first = int(np.argmin(np.arctan2(corners[:, 1], corners[:, 0])))
-    return np.roll(corners, -first, axis=0), [int(e) for e in np.roll(edge_lines, -first)], not coverage.full
+    return np.roll(corners, -first, axis=0), [int(e) for e in np.roll(edge_lines, -first)], half_turn
 
 
 def _simplified(corners, edge_lines, lines, tol=0.02):

@@ -126,22 +126,6 @@ def angular_coverage(xy, gap_deg=20.0) -> Coverage:
     return Coverage(False, float(bearing[(k + 1) % len(bearing)]), float(bearing[k]))
 
 
-def lines_from_polygon(corners, observed) -> tuple[list[Line], list[int]]:
-    """Wall lines along a footprint's edges (for refitting a known footprint to new points)."""
-    lines, edge_lines = [], []
-    n = len(corners)
-    for k in range(n):
-        a, b = corners[k], corners[(k + 1) % n]
-        t = (b - a) / np.linalg.norm(b - a)
-        normal = np.array([t[1], -t[0]])  # outward of a CCW polygon
-        offset = float(normal @ a)
-        if offset < 0:
-            normal, offset = -normal, -offset
-        lines.append(Line(normal, offset, np.array([a, b])))  # its ends, until refitted
-        edge_lines.append(k if observed[k] else -1)
-    return lines, edge_lines
-
-
 def refine_walls(corners, edge_lines, lines, xy, iterations=2):
     """Refit each observed wall to the vertical points along its edge, then re-intersect."""
     lines = list(lines)
