@@ -149,3 +149,12 @@ def test_a_step_in_a_wall_is_kept():
     stations, ends = _ceiling_beams(stepped)
     corners, _ = fp.global_footprint(_walls(stepped), stations, ends)
     _same_polygon(corners, stepped, 1e-6)
+
+
+def test_the_area_a_corner_sweeps_does_not_cancel_where_the_chain_folds():
+    # A chain that crosses the line to its new corner: its polygon's signed area is 0 (two triangles of
+    # 0.5 m^2, opposite ways round), the area swept is 1 m^2.
+    apex, chain = np.zeros(2), [np.array(p, float) for p in ((1, 1), (1, 0), (-1, 0), (-1, -1))]
+    from presure_addon.core.geometry2d import polygon_area
+    assert polygon_area(np.array(chain + [apex])) == 0.0
+    assert fp._swept(apex, chain) == 1.0

@@ -372,13 +372,13 @@ def _fewer_corners(corners, edge_lines, lines, longest_chain=4, min_cover=0.5):
                 if a < 0 or b < 0:
                     continue
                 if a == b:  # a notch in one wall: the wall runs straight on
-                    area = abs(g2.polygon_area(np.array(turned[1:m + 2])))
+                    area = _swept(turned[1], turned[2:m + 2])
                     trial, trial_lines = [turned[0]] + turned[m + 2:], [a] + chain_lines[m + 2:]
                 elif abs(lines[a].normal @ lines[b].normal) < np.cos(np.radians(CORNER_DEG)):
                     c = g2.line_intersection(lines[a].anchor, lines[a].direction, lines[b].anchor, lines[b].direction)
                     if c is None or min(np.linalg.norm(c - turned[1]), np.linalg.norm(c - turned[m + 1])) > REACH:
                         continue
-                    area = abs(g2.polygon_area(np.array(turned[1:m + 2] + [c])))
+                    area = _swept(c, turned[1:m + 2])
                     trial, trial_lines = [turned[0], c] + turned[m + 2:], [a] + chain_lines[m + 1:]
                 else:
                     continue
@@ -386,14 +386,22 @@ def _fewer_corners(corners, edge_lines, lines, longest_chain=4, min_cover=0.5):
                     continue
                 chain = turned[1:m + 2]
                 edges = list(zip(chain[:-1], chain[1:], chain_lines[1:m + 1]))
-                step = any(np.linalg.norm(q - p) >= CORNER_EDGE for p, q, _ in edges) and \
+                wall = any(np.linalg.norm(q - p) >= CORNER_EDGE for p, q, _ in edges) and \
                     all(seen_wall(p, q, j) for p, q, j in edges)
-                if not step and g2.is_simple(np.array(trial)):
+                if not wall and g2.is_simple(np.array(trial)):
                     best = (area, trial, trial_lines)
         if best is None:
             break
         _, corners, edge_lines = best
     return np.array(corners), edge_lines
+
+
+def _swept(apex, chain) -> float:
+    """The area between a chain of corners and the corner `apex` that replaces it, as the sum of the
+    fan's triangles: exact where the fan does not fold over, more where it does, never less (a
+    crossed polygon's signed area cancels, and would let a chain along a whole wall pass for a
+    notch)."""
+    return float(sum(abs(g2.cross(apex, p, q)) for p, q in zip(chain[:-1], chain[1:])) / 2)
 
 
 def _trace(mask) -> np.ndarray:
