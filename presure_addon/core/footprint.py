@@ -97,7 +97,7 @@ class WallExtent:
         top, bottom = np.full(count, -np.inf), np.full(count, np.inf)
         np.maximum.at(top, idx, z)
         np.minimum.at(bottom, idx, z)
-        size = 2 * _gap_bins(line, GRID) + 1
+        size = 2 * _gap_bins(line) + 1
         self.top = ndimage.maximum_filter1d(top, size=size)
         self.bottom = ndimage.minimum_filter1d(bottom, size=size)
         if np.count_nonzero(bottom < low) * GRID >= min_low:
@@ -111,10 +111,10 @@ class WallExtent:
         return out
 
 
-def _gap_bins(line: Line, grid) -> int:
+def _gap_bins(line: Line) -> int:
     """Bins between two beams one servo step apart (about 2 degrees on the thesis rig) at the
     wall's range, 0.3 m at least: gaps up to this along a wall are the scan's, not the wall's."""
-    return int(round(max(0.3, 0.035 * float(np.median(np.linalg.norm(line.points, axis=1)))) / grid))
+    return int(round(max(0.3, 0.035 * float(np.median(np.linalg.norm(line.points, axis=1)))) / GRID))
 
 
 def global_footprint(lines: list[Line], stations_xy, ends_xy, keep_out=None, margin=0.5):
@@ -127,7 +127,6 @@ def global_footprint(lines: list[Line], stations_xy, ends_xy, keep_out=None, mar
     """
     if len(lines) < 2 or len(ends_xy) < 10:
         return None, None
-    seen_xy = np.vstack([stations_xy, ends_xy])
     normals = np.array([ln.normal for ln in lines] + ([keep_out[0]] if keep_out is not None else []))
     offsets = np.array([ln.offset for ln in lines] + ([keep_out[1]] if keep_out is not None else []))
     lo, hi = _extent(np.vstack([stations_xy] + [ln.points for ln in lines]), normals, offsets, margin)
@@ -141,25 +140,24 @@ def global_footprint(lines: list[Line], stations_xy, ends_xy, keep_out=None, mar
     cell = cell.reshape(shape)
     seen = _visible(lo, shape, grid, stations_xy, ends_xy)
     excluded = ~side[..., -1] if keep_out is not None else np.zeros(shape, bool)
-    support = [_Support(line, grid) for line in lines]
+    supports = [_Support(line) for line in lines]
     inside = _min_cut(cell, seen & ~excluded, excluded,
-                      _crack_costs(lines, support, side, lo, grid, keep_out is not None), grid)
+                      _crack_costs(lines, supports, side, lo, grid, keep_out is not None), grid)
     if not inside.any():
         return None, None
-    corners, edge_lines = _outline(inside, side, normals, offsets, lines, lo, grid)
+    corners, edge_lines = _outline(inside, side, normals, offsets, lines, supports, lo, grid)
     if corners is None:
         return None, None
-    return _densest_faces(corners, edge_lines, lines)
+    return _densest_faces(corners, edge_lines, lines, supports)
 
 
-def _densest_faces(corners, edge_lines, lines, angle_deg=3.0, apart=0.2, min_cover=0.5):
+def _densest_faces(corners, edge_lines, lines, supports, angle_deg=3.0, apart=0.2, min_cover=0.5):
     """Each edge on whichever of the parallel faces within `apart` of it that run along at least
     `min_cover` of it (a radiator or a cabinet covers less) holds the most returns along it:
     which of two faces a few centimetres apart (a wall and a window's recess, a radiator or a
     cabinet before it) the cut followed is the grid's chance, while the densest is the face most
     of the wall was seen on, however the scan was turned or thinned."""
     corners, edge_lines = corners.copy(), list(edge_lines)
-    supports = [_Support(line) for line in lines]
     n = len(corners)
     for k, own in enumerate(edge_lines):
         if 0 <= own < len(lines):
@@ -170,13 +168,9 @@ def _densest_faces(corners, edge_lines, lines, angle_deg=3.0, apart=0.2, min_cov
             def returns_along_edge(j):
                 return int(np.count_nonzero(np.abs((lines[j].points - middle) @ along) <= half))
 
-            def covered(j):
-                t = np.arange(-half, half, GRID) + middle @ lines[j].direction
-                return supports[j].at(t).mean() >= min_cover if len(t) else False
-
             faces = [j for j, line in enumerate(lines)
                      if line.normal @ lines[own].normal > np.cos(np.radians(angle_deg))
-                     and abs(line.distance(middle[None])[0]) < apart and covered(j)]
+                     and abs(line.distance(middle[None])[0]) < apart and supports[j].covers(a, b, min_cover)]
             if faces:
                 edge_lines[k] = max(faces, key=returns_along_edge)
     return reintersect(corners, edge_lines, lines), edge_lines
@@ -231,25 +225,31 @@ def _bearing_bins(rel, nbins) -> np.ndarray:
 
 
 class _Support:
-    """Where along a line (bins of `grid` from `t0`) its wall points lie, gaps up to the beam
+    """Where along a line (bins of GRID from `t0`) its wall points lie, gaps up to the beam
     spacing there closed."""
 
-    def __init__(self, line: Line, grid=GRID):
+    def __init__(self, line: Line):
         t = line.points @ line.direction
-        self.t0, self.grid = float(t.min()), grid
-        count = int((t.max() - self.t0) / grid) + 1
+        self.direction, self.t0 = line.direction, float(t.min())
+        count = int((t.max() - self.t0) / GRID) + 1
         filled = np.zeros(count, bool)
-        filled[((t - self.t0) / grid).astype(int)] = True
-        gap = _gap_bins(line, grid)
+        filled[((t - self.t0) / GRID).astype(int)] = True
+        gap = _gap_bins(line)
         padded = ndimage.binary_closing(np.pad(filled, gap), structure=np.ones(gap + 1))
         self.filled = padded[gap:gap + count] | filled
 
     def at(self, t) -> np.ndarray:
-        idx = np.floor((t - self.t0) / self.grid).astype(int)
+        idx = np.floor((t - self.t0) / GRID).astype(int)
         ok = (idx >= 0) & (idx < len(self.filled))
         on = np.zeros(len(t), bool)
         on[ok] = self.filled[idx[ok]]
         return on
+
+    def covers(self, a, b, share) -> bool:
+        """Whether wall points lie along at least `share` of the stretch from a to b (plan points,
+        taken along the line)."""
+        t = np.arange(*sorted((a @ self.direction, b @ self.direction)), GRID)
+        return len(t) > 0 and self.at(t).mean() >= share
 
 
 def _crack_costs(lines, support, side, lo, grid, with_keep_out):
@@ -317,7 +317,7 @@ def _min_cut(cell, seen, excluded, crack_costs, grid) -> np.ndarray:
     return inside_cell[cell]
 
 
-def _outline(inside, side, normals, offsets, lines, lo, grid):
+def _outline(inside, side, normals, offsets, lines, supports, lo, grid):
     """Corners and edge lines of the largest inside region, from its boundary traced pixel edge
     by pixel edge, each edge labelled with the line it lies on."""
     labelled, count = ndimage.label(inside)
@@ -338,28 +338,19 @@ def _outline(inside, side, normals, offsets, lines, lo, grid):
         p = _meet(runs[k - 1][0], line_id, normals, offsets, lo + start * grid)
         corners.extend(p)
         edge_lines.extend([-1] * (len(p) - 1) + [line_id if line_id < wall_count else -1])
-    corners, edge_lines = _fewer_corners(np.array(corners), edge_lines, lines)
+    corners, edge_lines = _fewer_corners(np.array(corners), edge_lines, lines, supports)
     if len(corners) < 3 or g2.polygon_area(corners) <= 0:
         return None, None
     return corners, edge_lines
 
 
-def _fewer_corners(corners, edge_lines, lines, longest_chain=4, min_cover=0.5):
+def _fewer_corners(corners, edge_lines, lines, supports, longest_chain=4, min_cover=0.5):
     """Drop a chain of up to `longest_chain` edges whose neighbours' lines meet so near it that
     the corner they make adds or takes away less than CORNER_AREA, unless it is a wall's step:
     an edge of it CORNER_EDGE long or more and every edge of it along a seen wall (its line's
     returns along `min_cover` of it). What was cut off a corner or stood in it (a pipe, a
     pillar, a cabinet's end, a corner hidden behind something) is not a wall of the room; a
     chimney breast is. Smallest first; only where the outline stays simple."""
-    supports = [_Support(line) for line in lines]
-
-    def seen_wall(a, b, j):
-        if j < 0:
-            return False
-        t = np.arange(a @ lines[j].direction, b @ lines[j].direction, GRID * np.sign(
-            (b - a) @ lines[j].direction or 1.0))
-        return len(t) > 0 and supports[j].at(t).mean() >= min_cover
-
     corners, edge_lines = list(corners), list(edge_lines)
     while len(corners) > 3:
         n = len(corners)
@@ -387,7 +378,7 @@ def _fewer_corners(corners, edge_lines, lines, longest_chain=4, min_cover=0.5):
                 chain = turned[1:m + 2]
                 edges = list(zip(chain[:-1], chain[1:], chain_lines[1:m + 1]))
                 wall = any(np.linalg.norm(q - p) >= CORNER_EDGE for p, q, _ in edges) and \
-                    all(seen_wall(p, q, j) for p, q, j in edges)
+                    all(j >= 0 and supports[j].covers(p, q, min_cover) for p, q, j in edges)
                 if not wall and g2.is_simple(np.array(trial)):
                     best = (area, trial, trial_lines)
         if best is None:

@@ -24,25 +24,15 @@ class ModellingResult:
     figures: dict = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class WallBand:
-    """Heights where wall lines are looked for: from `bottom` above the floor to
-    `below_ceiling` under the lowest ceiling level (or the highest one)."""
-    bottom: float
-    below_ceiling: float
-    under_highest: bool = False
-
-    def mask(self, z, floor_z, levels) -> np.ndarray:
-        top = floor_z + (max(levels) if self.under_highest else min(levels)) - self.below_ceiling
-        bottom = floor_z + self.bottom
-        if top - bottom < 0.3:
-            bottom = floor_z + 0.3
-        return (z > bottom) & (z < top)
+def _above_furniture(z, floor_z, levels, furniture=1.25, below_ceiling=0.05) -> np.ndarray:
+    """Heights where walls are found: over their whole height above the furniture (radiators,
+    cabinets and skirting boards in front of a wall would pull its line into the room), up to
+    `below_ceiling` under the highest ceiling level; from 0.3 m where that leaves under 0.3 m."""
+    top = floor_z + max(levels) - below_ceiling
+    bottom = floor_z + furniture if top - (floor_z + furniture) >= 0.3 else floor_z + 0.3
+    return (z > bottom) & (z < top)
 
 
-# Walls are found and refitted over their whole height above furniture: radiators, cabinets and
-# skirting boards in front of a wall would pull its line into the room.
-WALL_REFIT = WallBand(1.25, 0.05, under_highest=True)
 # Beams that end above the door heads crossed only the room's own space (but for a window's upper part).
 DOOR_HEAD = 2.1
 HALF_TURN_DEG = 200.0  # a view no wider than this is a half scan, closed through its station
@@ -73,7 +63,7 @@ def model_room(points, normals, floor_z, envelope: RoomModel | None = None, stat
     if not levels:
         raise PipelineError("no ceiling and no wall found: too few horizontal or vertical points above the scanner")
     # A first guess of the levels sets the wall band; they are found again inside the footprint.
-    fit = vertical & WALL_REFIT.mask(z, floor_z, levels)
+    fit = vertical & _above_furniture(z, floor_z, levels)
     if envelope is not None:
         # The walls are the surfacing stage's detection: the model is not fitted twice.
         corners = envelope.footprint.copy()
