@@ -120,15 +120,16 @@ def test_a_notch_smaller_than_a_corner_is_worth_is_dropped_and_a_larger_one_kept
         lines = walls + [west, north]
         notched = np.array([[-2.0, -1.5], [4.0 - width, -1.5], [4.0 - width, -1.5 + depth], [4.0, -1.5 + depth],
                             [4.0, 2.5], [-2.0, 2.5]])
-        corners, edges = fp._fewer_corners(notched, [0, 4, 5, 1, 2, 3], lines)
+        corners, edges = fp._fewer_corners(notched, [0, 4, 5, 1, 2, 3], lines, [fp._Support(ln) for ln in lines])
         _same_polygon(corners, notched if kept else ROOM, 1e-9)
         assert len(edges) == len(corners)
 
 
 def test_a_half_scan_ends_on_the_line_through_its_station():
     # A half turn looking north (y > 0): the room beyond it, south of the station, was not seen.
+    # A few returns behind it all the same (mixed pixels at the field's edge) see nothing of that room.
     stations, ends = _ceiling_beams(ROOM)
-    ahead = ends[:, 1] > 0.0
+    ahead = (ends[:, 1] > 0.0) | (np.arange(len(ends)) % 5 == 0)
     corners, edges = fp.global_footprint(_walls(ROOM), stations[ahead], ends[ahead], keep_out=(np.array([0.0, 1.0]), 0.0))
     _same_polygon(corners, np.array([[-2.0, 0.0], [4.0, 0.0], [4.0, 2.5], [-2.0, 2.5]]), 1e-6)
     assert edges.count(-1) == 1  # the closing edge is no wall
